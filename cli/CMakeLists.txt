@@ -1,0 +1,7 @@
+# The crdbrd program: the operator's one command. Links the stage libraries only.
+add_executable(crdbrd main.cpp)
+target_link_libraries(crdbrd PRIVATE crdbrd::planner CLI11::CLI11)
+target_compile_definitions(crdbrd PRIVATE
+  CRDBRD_DEFAULT_MESH="${CRDBRD_TEST_DATA}/elephant.off"
+  CRDBRD_VERSION="${PROJECT_VERSION}")
+crdbrd_warnings(crdbrd)

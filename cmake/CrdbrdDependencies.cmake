@@ -1,0 +1,15 @@
+# Every third-party dependency of crdbrd is found here, and only here.
+# All of them are Debian 12 packages installed by scripts/setup.sh; nothing is downloaded.
+find_package(Threads REQUIRED)
+find_package(CGAL 5.5 REQUIRED)            # libcgal-dev (header-only, uses GMP/MPFR)
+find_package(Boost 1.74 REQUIRED)          # libboost-dev
+find_package(nlohmann_json 3.11 REQUIRED)  # nlohmann-json3-dev
+find_package(CLI11 2.1 REQUIRED)           # libcli11-dev
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(POLYCLIPPING REQUIRED IMPORTED_TARGET polyclipping)  # libpolyclipping-dev (Clipper 6.4)
+if(CRDBRD_BUILD_TESTS)
+  find_package(GTest REQUIRED)             # libgtest-dev
+endif()
+if(CRDBRD_BUILD_BENCH)
+  find_package(benchmark REQUIRED)         # libbenchmark-dev
+endif()

@@ -1,0 +1,31 @@
+# crdbrd_warnings(target): the project's warning set, on every target we build.
+function(crdbrd_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                                           -Wno-unused-parameter)
+endfunction()
+
+# crdbrd_library(NAME SOURCES...): library crdbrd_NAME with alias crdbrd::NAME,
+# public headers in NAME/include, private ones in NAME/src.
+function(crdbrd_library name)
+  add_library(crdbrd_${name} STATIC ${ARGN})
+  add_library(crdbrd::${name} ALIAS crdbrd_${name})
+  target_include_directories(crdbrd_${name}
+    PUBLIC  ${CMAKE_CURRENT_SOURCE_DIR}/include
+    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  crdbrd_warnings(crdbrd_${name})
+endfunction()
+
+# crdbrd_test(NAME SOURCES... LIBS ...): a GoogleTest binary registered with CTest.
+function(crdbrd_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
+  crdbrd_warnings(${name})
+  # Built-in fallbacks for the environment CTest sets (the variables win when set), so a test
+  # binary run by hand finds the meshes and the program too.
+  target_compile_definitions(${name} PRIVATE CRDBRD_TEST_DATA_DEFAULT="${CRDBRD_TEST_DATA}"
+                                             CRDBRD_BIN_DEFAULT="$<TARGET_FILE:crdbrd>")
+  add_dependencies(${name} crdbrd)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "CRDBRD_TEST_DATA=${CRDBRD_TEST_DATA}\;CRDBRD_BIN=$<TARGET_FILE:crdbrd>")
+endfunction()

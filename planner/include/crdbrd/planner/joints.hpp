@@ -1,0 +1,53 @@
+#pragma once
+/// \file joints.hpp
+/// §4.5 slits: where a board P sliding along d meets a board Q whose crossing line is parallel to
+/// d, both get a half-slit of the crossing width (thickness + clearance for perpendicular boards),
+/// meeting at the middle m of their overlap along the line. P's slit opens at P's leading (+d) end
+/// of the overlap, Q's at its trailing end, so P slides onto Q until the slits' ends meet.
+#include <string>
+
+#include "crdbrd/planner/board.hpp"
+
+namespace crdbrd {
+
+struct JointParams {
+  double thickness_mm = 3;
+  double min_feature_mm = 1.5;  ///< margin of the joint zones
+  double clearance_mm = 0;
+  double min_connection_mm = 6;  ///< minimal overlap length along the line
+};
+
+struct Joint {
+  bool ok = false;
+  std::string reason;        ///< why not, when !ok
+  double overlap_mm = 0;     ///< length of the overlap along the line
+  double width_mm = 0;       ///< slit width
+  Vec3 meet3;                ///< 3D point where the slits' ends meet (the pivot point c)
+  Slit slit_p, slit_q;       ///< in P's and Q's (s,t)
+  Region cut_p, cut_q;       ///< the slit rectangles to remove from P and Q
+  /// The contact zones around the overlap, P's side [lo, m] and Q's side [m, hi], widened by
+  /// half a minimal feature: no later cut may enter them, or the joint would weaken.
+  Region zone_p, zone_q;
+  Vec2 p_origin, p_dir;      ///< the crossing line in P's (s,t); tau = dot(x - p_origin, p_dir)
+  double lo = 0, m = 0, hi = 0;  ///< the overlap [lo, hi] and the slits' meeting point, as tau
+};
+
+/// True when P's `material` still holds its side of the joint: the crossing line runs through
+/// material from the overlap's start to the meeting point.
+bool joint_intact(const Region& material, const Joint& joint);
+
+/// Plans the joint of P (moving along d3, a unit 3D vector along the crossing line) with Q.
+/// `p_material` is P's current material (P's frame). Fails (ok = false, reason set) when the
+/// overlap is shorter than min_connection, or a slit would cross a contour more than once.
+Joint plan_joint(const PlaneFrame& p_frame, const Region& p_material, const Board& q, Vec3 d3,
+                 const JointParams& params);
+
+/// Applies a slit cut to a board's material. Returns false (board untouched) when the cut would
+/// sever the board or leave a sliver thinner than `min_feature_mm`.
+bool cut_slit(Region& material, const Region& cut, double min_feature_mm);
+
+/// Removes slivers thinner than min_feature_mm and keeps the connected part containing `keep`.
+/// Returns an empty region when `keep` is not in the material.
+Region clean_part(const Region& material, Vec2 keep, double min_feature_mm);
+
+}  // namespace crdbrd

@@ -1,0 +1,39 @@
+#pragma once
+/// \file sampling.hpp
+/// Where the slicing planes come from: the axis-aligned grid of §6.1 and manual planes (§6.3).
+#include <string>
+#include <vector>
+
+#include "crdbrd/planner/geometry.hpp"
+#include "crdbrd/planner/mesh.hpp"
+
+namespace crdbrd {
+
+/// A plane to slice with and where it came from ("grid-x", "manual", ...).
+struct SamplePlane {
+  Plane plane;
+  std::string origin;
+};
+
+/// Planes per axis for the grid; 0 on an axis means none on it.
+struct GridSpec {
+  int x = 0, y = 0, z = 0;
+  bool any() const { return x > 0 || y > 0 || z > 0; }
+};
+
+/// Parses "N" (N on every axis) or "NxMxK". Throws Error(usage) on anything else.
+GridSpec parse_grid_spec(const std::string& text);
+
+/// Parses "nx,ny,nz,d" (the plane nx*x+ny*y+nz*z = d in design millimetres; the normal is
+/// normalised and d scaled with it). Throws Error(usage).
+Plane parse_plane(const std::string& text);
+
+/// Reads a planes file: one "nx,ny,nz,d" (commas or spaces) per line, '#' starts a comment.
+/// Throws Error(file_unreadable / bad_format) naming the file and line.
+std::vector<Plane> read_planes_file(const std::string& path);
+
+/// §6.1: per axis, `count` equidistant planes (spacing = extent / count) whose common phase is
+/// chosen by sweeping for the largest total cross-section area. `phase_samples` phases are tried.
+std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int phase_samples = 64);
+
+}  // namespace crdbrd

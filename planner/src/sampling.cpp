@@ -1,0 +1,191 @@
+#include "crdbrd/planner/sampling.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <fstream>
+#include <sstream>
+
+#include "crdbrd/planner/error.hpp"
+#include "crdbrd/planner/slicer.hpp"
+
+namespace crdbrd {
+namespace {
+
+bool parse_int(const std::string& s, int& out) {
+  auto r = std::from_chars(s.data(), s.data() + s.size(), out);
+  return r.ec == std::errc() && r.ptr == s.data() + s.size();
+}
+
+std::vector<std::string> split_numbers(const std::string& text) {
+  std::string t = text;
+  std::replace(t.begin(), t.end(), ',', ' ');
+  std::istringstream in(t);
+  std::vector<std::string> parts;
+  for (std::string w; in >> w;) parts.push_back(w);
+  return parts;
+}
+
+bool to_plane(const std::vector<std::string>& parts, Plane& out) {
+  if (parts.size() != 4) return false;
+  double v[4];
+  for (int i = 0; i < 4; ++i) {
+    std::size_t used = 0;
+    try {
+      v[i] = std::stod(parts[i], &used);
+    } catch (...) {
+      return false;
+    }
+    if (used != parts[i].size() || !std::isfinite(v[i])) return false;
+  }
+  Vec3 n{v[0], v[1], v[2]};
+  double len = norm(n);
+  if (!(len > 1e-12)) return false;
+  out = {n / len, v[3] / len};
+  return true;
+}
+
+}  // namespace
+
+GridSpec parse_grid_spec(const std::string& text) {
+  GridSpec g;
+  int n = 0;
+  if (parse_int(text, n) && n >= 0 && n <= 64) return {n, n, n};
+  std::vector<std::string> parts;
+  std::string cur;
+  for (char ch : text) {
+    if (ch == 'x' || ch == 'X') {
+      parts.push_back(cur);
+      cur.clear();
+    } else {
+      cur += ch;
+    }
+  }
+  parts.push_back(cur);
+  int v[3];
+  if (parts.size() == 3 && parse_int(parts[0], v[0]) && parse_int(parts[1], v[1]) &&
+      parse_int(parts[2], v[2]) && v[0] >= 0 && v[1] >= 0 && v[2] >= 0 && v[0] <= 64 &&
+      v[1] <= 64 && v[2] <= 64)
+    return {v[0], v[1], v[2]};
+  throw Error(ExitCode::usage, "--grid '" + text +
+                                   "': expected N or NxMxK with whole numbers 0..64 (planes per axis), e.g. --grid 8 or --grid 6x4x8");
+}
+
+Plane parse_plane(const std::string& text) {
+  Plane p;
+  if (!to_plane(split_numbers(text), p))
+    throw Error(ExitCode::usage, "--plane '" + text +
+                                     "': expected nx,ny,nz,d (four numbers, normal not zero; the plane nx*x+ny*y+nz*z = d in mm), e.g. --plane 0,0,1,10");
+  return p;
+}
+
+std::vector<Plane> read_planes_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(ExitCode::file_unreadable, path + ": cannot open the planes file; check the path");
+  std::vector<Plane> planes;
+  std::string line;
+  for (int lineno = 1; std::getline(in, line); ++lineno) {
+    if (auto h = line.find('#'); h != std::string::npos) line.erase(h);
+    auto parts = split_numbers(line);
+    if (parts.empty()) continue;
+    Plane p;
+    if (!to_plane(parts, p))
+      throw Error(ExitCode::bad_format, path + ":" + std::to_string(lineno) + ": expected 'nx,ny,nz,d' (four numbers, normal not zero), got '" + line + "'");
+    planes.push_back(p);
+  }
+  return planes;
+}
+
+namespace {
+
+/// Triangles bucketed by their extent along one axis, so a plane only visits nearby triangles.
+class AxisSweep {
+ public:
+  AxisSweep(const Mesh& mesh, int axis, double lo, double hi, int bins)
+      : mesh_(mesh), axis_(axis), lo_(lo), hi_(hi), bins_(bins), buckets_(bins) {
+    for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
+      double a = 1e300, b = -1e300;
+      for (auto vi : mesh.triangles[t]) {
+        a = std::min(a, mesh.vertices[vi][axis]);
+        b = std::max(b, mesh.vertices[vi][axis]);
+      }
+      for (int i = bin(a); i <= bin(b); ++i) buckets_[i].push_back(t);
+    }
+  }
+  double area(double h) const {
+    double a = 0;
+    for (std::uint32_t t : buckets_[bin(h)]) a += triangle_term(mesh_.triangles[t], h);
+    return 0.5 * a;
+  }
+
+ private:
+  int bin(double h) const {
+    int i = static_cast<int>((h - lo_) / (hi_ - lo_) * bins_);
+    return std::clamp(i, 0, bins_ - 1);
+  }
+  // Same segment orientation as slicer.cpp (start: + to -, end: - to +), with the on-plane
+  // vertex counted positive; contribution = n . (start x end).
+  double triangle_term(const std::array<std::uint32_t, 3>& t, double h) const {
+    double d[3];
+    Vec3 p[3];
+    for (int i = 0; i < 3; ++i) {
+      p[i] = mesh_.vertices[t[i]];
+      d[i] = p[i][axis_] - h;
+    }
+    int si = -1, ei = -1;
+    for (int e = 0; e < 3; ++e) {
+      bool pa = d[e] >= 0, pb = d[(e + 1) % 3] >= 0;
+      if (pa && !pb) si = e;
+      if (!pa && pb) ei = e;
+    }
+    if (si < 0 || ei < 0) return 0;
+    auto at = [&](int e) {
+      int a = e, b = (e + 1) % 3;
+      if (t[a] > t[b]) std::swap(a, b);
+      return p[a] + (d[a] / (d[a] - d[b])) * (p[b] - p[a]);
+    };
+    Vec3 c = cross(at(si), at(ei));
+    return c[axis_];
+  }
+  const Mesh& mesh_;
+  int axis_;
+  double lo_, hi_;
+  int bins_;
+  std::vector<std::vector<std::uint32_t>> buckets_;
+};
+
+}  // namespace
+
+std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int phase_samples) {
+  std::vector<SamplePlane> out;
+  const BBox3 box = mesh.bounds();
+  const int counts[3] = {spec.x, spec.y, spec.z};
+  const char* names[3] = {"grid-x", "grid-y", "grid-z"};
+  for (int axis = 0; axis < 3; ++axis) {
+    const int n = counts[axis];
+    if (n <= 0) continue;
+    const double lo = box.min[axis], hi = box.max[axis];
+    const double spacing = (hi - lo) / n;
+    AxisSweep sweep(mesh, axis, lo, hi, std::clamp(static_cast<int>(mesh.triangles.size() / 64), 16, 4096));
+    double best_phase = 0.5 * spacing, best_area = -1;
+    for (int j = 0; j < phase_samples; ++j) {
+      const double phase = (j + 0.5) / phase_samples * spacing;
+      double total = 0;
+      for (int k = 0; k < n; ++k) total += sweep.area(lo + phase + k * spacing);
+      // Ties (a box: every phase cuts the same area) go to the phase nearest the centred grid.
+      const bool tie = std::fabs(total - best_area) <= 1e-9 * std::max(1.0, std::fabs(best_area));
+      if ((total > best_area && !tie) ||
+          (tie && std::fabs(phase - 0.5 * spacing) < std::fabs(best_phase - 0.5 * spacing)))
+        best_area = std::max(best_area, total), best_phase = phase;
+    }
+    for (int k = 0; k < n; ++k) {
+      Plane p;
+      p.normal = Vec3{};
+      p.normal[axis] = 1;
+      p.offset = lo + best_phase + k * spacing;
+      out.push_back({p, names[axis]});
+    }
+  }
+  return out;
+}
+
+}  // namespace crdbrd

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs everything crdbrd needs to build and test on Debian 12, from Debian's archive only.
+# Safe to run again. Needs root (or sudo).
+set -euo pipefail
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config
+  libcgal-dev libgmp-dev libmpfr-dev   # planner geometry (CGAL 5.5)
+  libcgal-demo                         # test meshes: /usr/share/doc/libcgal-dev/data.tar.gz
+  libboost-dev                         # Boost headers
+  nlohmann-json3-dev                   # JSON (design files)
+  libcli11-dev                         # command-line parsing
+  libpolyclipping-dev                  # Clipper 6.4: exact integer 2D booleans and offsets
+  libgtest-dev libgmock-dev            # tests
+  libbenchmark-dev                     # bench target
+)
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+else
+  echo "setup: all packages present"
+fi

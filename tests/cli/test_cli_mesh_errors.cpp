@@ -1,0 +1,171 @@
+// End-to-end: `crdbrd plan FILE -o OUT.json` on bad mesh files. Each must exit with the documented
+// code, print "crdbrd: error: " with a message naming the file and the problem on stderr, and
+// leave no design file behind. The program is $CRDBRD_BIN (set by CTest).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string shell_quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+struct Result {
+  int exit_code = -1;
+  std::string err;
+};
+
+class CliMeshErrors : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const char* bin = std::getenv("CRDBRD_BIN");
+    bin_ = bin && *bin ? bin : CRDBRD_BIN_DEFAULT;
+    ASSERT_TRUE(fs::exists(bin_)) << bin_ << " not found: build the crdbrd target";
+    std::string tmpl = (fs::temp_directory_path() / "crdbrd_cli_mesh_XXXXXX").string();
+    ASSERT_NE(::mkdtemp(tmpl.data()), nullptr);
+    dir_ = tmpl;
+  }
+  void TearDown() override {
+    std::error_code ec;
+    if (!dir_.empty()) fs::remove_all(dir_, ec);
+  }
+
+  std::string write(const std::string& name, const std::string& content) {
+    const std::string path = (dir_ / name).string();
+    std::ofstream(path, std::ios::binary) << content;
+    return path;
+  }
+
+  /// Runs `crdbrd plan MESH -o OUT.json EXTRA` and collects its exit code and stderr.
+  Result plan(const std::string& mesh, const std::string& extra = "") {
+    const std::string err = (dir_ / "stderr.txt").string();
+    const std::string cmd = shell_quote(bin_) + " plan " + shell_quote(mesh) + " -o " + shell_quote(out()) + " " +
+                            extra + " >/dev/null 2>" + shell_quote(err);
+    const int status = std::system(cmd.c_str());
+    Result r;
+    if (status != -1 && WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
+    std::ifstream in(err);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    r.err = ss.str();
+    return r;
+  }
+  std::string out() const { return (dir_ / "OUT.json").string(); }
+
+  /// The run failed with `code`, stderr says "crdbrd: error: ", names the file, contains `phrase`,
+  /// and no design file was written.
+  void expect_failure(const std::string& mesh, int code, const std::string& phrase) {
+    SCOPED_TRACE(mesh);
+    const Result r = plan(mesh);
+    EXPECT_EQ(r.exit_code, code) << r.err;
+    EXPECT_NE(r.err.find("crdbrd: error: "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(fs::path(mesh).filename().string()), std::string::npos) << "file not named: " << r.err;
+    EXPECT_NE(r.err.find(phrase), std::string::npos) << "expected \"" << phrase << "\" in: " << r.err;
+    EXPECT_FALSE(fs::exists(out())) << "a design file was written for a bad mesh";
+  }
+
+  std::string bin_;
+  fs::path dir_;
+};
+
+constexpr int kFileUnreadable = 3, kBadFormat = 4, kBadMesh = 5, kUsage = 2;
+
+const char* const kCubeOff =
+    "OFF\n8 6 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 0 1\n1 0 1\n0 1 1\n1 1 1\n"
+    "4 0 2 3 1\n4 4 5 7 6\n4 0 1 5 4\n4 2 6 7 3\n4 0 4 6 2\n4 1 3 7 5\n";
+
+std::string truncated_binary_stl() {
+  std::string s = "solid truncated";
+  s.resize(80, ' ');
+  const std::uint32_t n = 12;  // promises 684 bytes
+  for (int i = 0; i < 4; ++i) s += static_cast<char>((n >> (8 * i)) & 0xff);
+  s += std::string(200, '\x01');
+  return s;
+}
+
+TEST_F(CliMeshErrors, MissingFile) { expect_failure((dir_ / "missing.off").string(), kFileUnreadable, "no such file"); }
+
+TEST_F(CliMeshErrors, Directory) {
+  fs::create_directory(dir_ / "folder.stl");
+  expect_failure((dir_ / "folder.stl").string(), kFileUnreadable, "directory");
+}
+
+TEST_F(CliMeshErrors, EmptyFile) { expect_failure(write("empty.off", ""), kFileUnreadable, "empty"); }
+
+TEST_F(CliMeshErrors, UnknownFormat) {
+  expect_failure(write("notes.txt", "this is not a mesh\n"), kBadFormat, "unknown mesh format");
+}
+
+TEST_F(CliMeshErrors, Garbage) {
+  expect_failure(write("garbage.off", "hello world\n"), kBadFormat, "'OFF' header");
+}
+
+TEST_F(CliMeshErrors, TruncatedBinaryStl) {
+  expect_failure(write("short.stl", truncated_binary_stl()), kBadFormat,
+                 "binary STL is truncated: header says 12 triangles (684 bytes) but the file has 284 bytes");
+}
+
+TEST_F(CliMeshErrors, TruncatedOff) {
+  const std::string off = kCubeOff;
+  expect_failure(write("cut.off", off.substr(0, off.size() - 25)), kBadFormat, "truncated");
+}
+
+TEST_F(CliMeshErrors, CountsDoNotMatch) {
+  std::string off = kCubeOff;
+  off.replace(off.find("8 6 0"), 5, "8 5 0");
+  expect_failure(write("counts.off", off), kBadFormat, "after the last face");
+}
+
+TEST_F(CliMeshErrors, IndexOutOfRange) {
+  expect_failure(write("index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 9\n"),
+                 kBadFormat, "refers to vertex 9");
+}
+
+TEST_F(CliMeshErrors, NonFiniteCoordinate) {
+  std::string off = kCubeOff;
+  off.replace(off.find("1 1 1"), 5, "1 nan 1");
+  expect_failure(write("nan.off", off), kBadFormat, "non-finite");
+}
+
+TEST_F(CliMeshErrors, NoTriangles) {
+  expect_failure(write("cloud.ply",
+                       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                       "property float z\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n"
+                       "0 0 0\n1 0 0\n0 1 0\n"),
+                 kBadMesh, "no triangles");
+}
+
+TEST_F(CliMeshErrors, OpenBoundary) {
+  std::string off = kCubeOff;
+  off.replace(off.find("8 6 0"), 5, "8 5 0");
+  off.erase(off.rfind("4 1 3 7 5\n"));
+  expect_failure(write("open.off", off), kBadMesh, "4 boundary edges");
+}
+
+TEST_F(CliMeshErrors, NonManifoldEdge) {
+  // Two tetrahedra sharing only the edge 0-1.
+  expect_failure(write("bowtie.off",
+                       "OFF\n6 8 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 -1 -1\n0 -1 0\n"
+                       "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n3 0 1 4\n3 0 5 1\n3 0 4 5\n3 1 5 4\n"),
+                 kBadMesh, "non-manifold");
+}
+
+TEST_F(CliMeshErrors, SizeAndScaleTogether) {
+  const Result r = plan(write("cube.off", kCubeOff), "--size 100 --scale 2");
+  EXPECT_EQ(r.exit_code, kUsage) << r.err;
+  EXPECT_FALSE(fs::exists(out()));
+}
+
+}  // namespace
