@@ -45,12 +45,6 @@ double region_radius(const Region& region, Vec2 p) {
 
 namespace {
 
-Region strip(Vec2 origin, Vec2 dir, double half_width, double from, double to) {
-  const Vec2 n = perp(dir);
-  return convex_region({origin + from * dir - half_width * n, origin + to * dir - half_width * n,
-                        origin + to * dir + half_width * n, origin + from * dir + half_width * n});
-}
-
 bool is_convex(const Ring& r) {  // counter-clockwise ring
   const std::size_t n = r.size();
   for (std::size_t i = 0; i < n; ++i)
@@ -82,7 +76,7 @@ Region footprint(const Board& other, const PlaneFrame& host, double thickness_mm
   const CrossingLine M = crossing_line(other.frame, host.plane());
   const double reach = region_radius(other.material, M.origin) + 1;
   const Region in_slab =
-      intersection(other.material, strip(M.origin, M.dir, 0.5 * thickness_mm / L.sin_angle + gap_mm, -reach, reach));
+      intersection(other.material, strip_region(M.origin, M.dir, 0.5 * thickness_mm / L.sin_angle + gap_mm, -reach, reach));
   // Each connected part spans an interval along the line; in host's plane that interval, widened
   // to the crossing width, is where other's board meets host's board.
   const double hw = crossing_half_width(thickness_mm, L.sin_angle) + gap_mm;
@@ -94,7 +88,7 @@ Region footprint(const Board& other, const PlaneFrame& host, double thickness_mm
       lo = std::min(lo, tau);
       hi = std::max(hi, tau);
     }
-    rects.push_back(strip(L.origin, L.dir, hw, lo - gap_mm, hi + gap_mm));
+    rects.push_back(strip_region(L.origin, L.dir, hw, lo - gap_mm, hi + gap_mm));
   }
   return rects.size() == 1 ? rects[0] : unite_all(rects);
 }

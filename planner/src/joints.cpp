@@ -6,12 +6,6 @@
 namespace crdbrd {
 namespace {
 
-Region strip(Vec2 origin, Vec2 dir, double half_width, double from, double to) {
-  const Vec2 n = perp(dir);
-  return convex_region({origin + from * dir - half_width * n, origin + to * dir - half_width * n,
-                        origin + to * dir + half_width * n, origin + from * dir + half_width * n});
-}
-
 // Area lost by a morphological opening of radius r: what is thinner than 2r.
 double thin_area(const Region& m, double r) { return area(m) - area(offset(offset(m, -r), r)); }
 
@@ -55,8 +49,8 @@ Joint plan_joint(const PlaneFrame& pf, const Region& p_material, const Board& q,
   }
   const double reach_p = region_radius(p_material, p0) + 1;
   const double reach_q = region_radius(q.material, lq.origin) + std::fabs(q_shift) + 1;
-  j.cut_p = strip(p0, dp, 0.5 * j.width_mm, m, m + 2 * reach_p);
-  j.cut_q = strip(lq.origin, dq, 0.5 * j.width_mm, m - q_shift - 2 * reach_q, m - q_shift);
+  j.cut_p = strip_region(p0, dp, 0.5 * j.width_mm, m, m + 2 * reach_p);
+  j.cut_q = strip_region(lq.origin, dq, 0.5 * j.width_mm, m - q_shift - 2 * reach_q, m - q_shift);
   // The mouths are where the notches leave the material: the far ends of the removed parts
   // along the line (a contour slanted across the slit opens it beyond the centre line's exit).
   double mouth_p = pb, mouth_q = qa - q_shift;
@@ -67,21 +61,37 @@ Joint plan_joint(const PlaneFrame& pf, const Region& p_material, const Board& q,
   j.slit_p = {q.id, p0 + mouth_p * dp, p0 + m * dp, j.width_mm};
   j.slit_q = {0, lq.origin + mouth_q * dq, lq.origin + (m - q_shift) * dq, j.width_mm};
   j.meet3 = lp.origin3 + m * d3;
-  const double zw = 0.5 * (j.width_mm + jp.min_feature_mm);
-  j.zone_p = strip(p0, dp, zw, lo, m);
-  j.zone_q = strip(lq.origin, dq, zw, m - q_shift, hi - q_shift);
+  const double wall = 0.5 * j.width_mm + 0.01;
+  j.side_p = {q.id, p0 + m * dp, -dp, 0.5 * jp.min_connection_mm, wall};
+  j.side_q = {0, lq.origin + (m - q_shift) * dq, dq, 0.5 * jp.min_connection_mm, wall};
   j.p_origin = p0;
   j.p_dir = dp;
   j.lo = lo, j.m = m, j.hi = hi;
+  // Both boards need both walls of their slits (and their own material under the partner's
+  // notch) along half the connection, or the joint does not lock.
+  if (!sides_intact(difference(p_material, j.cut_p), {j.side_p}) ||
+      !sides_intact(difference(q.material, j.cut_q), {j.side_q})) {
+    j.reason = "a slit would lose a wall: a board is too thin at the joint";
+    return j;
+  }
   j.ok = true;
   return j;
 }
 
-bool joint_intact(const Region& material, const Joint& j) {
-  for (auto [a, b] : line_intervals(material, j.p_origin, j.p_dir))
-    if (a <= j.lo + 1e-3 && b >= j.m - 1e-3) return true;
-  return false;
+bool sides_intact(const Region& material, const std::vector<JointSide>& sides) {
+  auto holds = [&](Vec2 at, Vec2 dir, double keep) {
+    for (auto [a, b] : line_intervals(material, at, dir))
+      if (a <= 1e-3 && b >= keep - 1e-3) return true;
+    return false;
+  };
+  for (const JointSide& side : sides) {
+    if (!holds(side.at, side.dir, side.keep_mm)) return false;
+    const Vec2 n = perp(side.dir) * side.wall_offset_mm;
+    if (!holds(side.at + n, -side.dir, side.keep_mm) || !holds(side.at - n, -side.dir, side.keep_mm)) return false;
+  }
+  return true;
 }
+
 
 namespace {
 // The neighbourhood of a cut: its bounding box grown by `margin` on every side.

@@ -109,12 +109,16 @@ Region slit_rect(const Slit& s) {
 bool cut_partner(Board& b, const Joint& j, int new_id, double min_feature) {
   for (const auto& s : b.slits)
     if (!intersection(slit_rect(s), j.cut_q).empty()) return false;
-  if (!intersection(b.joint_zones, j.cut_q).empty()) return false;
-  if (!cut_slit(b.material, j.cut_q, min_feature)) return false;
+  Region cut = b.material;
+  if (!cut_slit(cut, j.cut_q, min_feature)) return false;
+  if (!sides_intact(cut, b.joint_sides)) return false;  // a later slit must not loosen a joint
+  b.material = std::move(cut);
   Slit s = j.slit_q;
   s.partner = new_id;
   b.slits.push_back(s);
-  b.joint_zones = unite(b.joint_zones, j.zone_q);
+  JointSide side = j.side_q;
+  side.partner = new_id;
+  b.joint_sides.push_back(side);
   b.version = next_version();
   return true;
 }
@@ -290,9 +294,6 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
     const Region& sh = *cache.board_shadows[dk][i];
     if (sweep_overlap_mm2(part, sh) <= 1e-6) continue;
     Joint jr = plan_joint(pf, part, *r, d3, side);
-    if (jr.ok && !intersection(jr.cut_p, j.zone_p).empty()) jr.ok = false;
-    for (const auto& [rid, other] : extra)
-      if (jr.ok && !intersection(jr.cut_p, other.zone_p).empty()) jr.ok = false;
     if (jr.ok) {
       part = difference(part, jr.cut_p);
       extra.push_back({r->id, std::move(jr)});
@@ -305,9 +306,9 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
   part = clean_part(part, keep, s.min_feature);
   if (part.empty() || area(part) < s.min_area) return std::nullopt;
   // Every joint must have survived the clipping and the clean-up.
-  if (!joint_intact(part, j)) return std::nullopt;
-  for (const auto& [rid, jr] : extra)
-    if (!joint_intact(part, jr)) return std::nullopt;
+  std::vector<JointSide> sides{j.side_p};
+  for (const auto& [rid, jr] : extra) sides.push_back(jr.side_p);
+  if (!sides_intact(part, sides)) return std::nullopt;
 
   Insertion ins;
   ins.pivot_id = q.id;
@@ -323,8 +324,7 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
   p.candidate_area_mm2 = cand.area;
   p.slits.push_back(j.slit_p);
   for (const auto& [rid, jr] : extra) p.slits.push_back(jr.slit_p);
-  p.joint_zones = j.zone_p;
-  for (const auto& [rid, jr] : extra) p.joint_zones = unite(p.joint_zones, jr.zone_p);
+  p.joint_sides = std::move(sides);
   ins.joint = j;
   ins.extra = std::move(extra);
   return ins;
@@ -471,7 +471,7 @@ std::vector<Candidate> make_candidates(const Mesh& mesh, const std::vector<Sampl
     const PlaneFrame frame = make_frame(planes[i].plane, center);
     // Slices carry every mesh edge crossing; 0.02 mm is far below any cutter's kerf and removes
     // most of those vertices, which every later boolean pays for.
-    const Region region = simplify(slice_mesh(mesh, frame, o.gather_mm), kSliceTolerance_mm);
+    const Region region = unite(simplify(slice_mesh(mesh, frame, o.gather_mm), kSliceTolerance_mm), {});
     for (const auto& poly : region) {
       Candidate c;
       c.plane_index = static_cast<int>(i);
@@ -539,7 +539,7 @@ PlanResult plan(const Mesh& mesh, const PlanOptions& o) {
   s.gap = std::max(0.0, o.clearance_mm) * 0.5;
   s.min_feature = std::max(1.0, 0.5 * o.thickness_mm);
   s.min_area = o.min_piece_area_mm2 > 0 ? o.min_piece_area_mm2 : 4 * o.thickness_mm * o.thickness_mm;
-  s.jp = {o.thickness_mm, s.min_feature, o.clearance_mm, o.min_connection_mm > 0 ? o.min_connection_mm : 2 * o.thickness_mm};
+  s.jp = {o.thickness_mm, o.clearance_mm, o.min_connection_mm > 0 ? o.min_connection_mm : 2 * o.thickness_mm};
   s.mode = o.clip;
 
   std::vector<SamplePlane> planes = grid_planes(mesh, o.grid);

@@ -63,8 +63,10 @@ Region from_tree(const cl::PolyTree& tree) {
 }
 
 Region boolean(const cl::Paths& a, const cl::Paths& b, cl::ClipType type,
-               cl::PolyFillType fill = cl::pftNonZero) {
+               cl::PolyFillType fill = cl::pftNonZero, bool strictly_simple = true) {
   cl::Clipper c;
+  // Strictly simple output has no touching vertices: every ring is a simple cut path.
+  c.StrictlySimple(strictly_simple);
   c.AddPaths(a, cl::ptSubject, true);
   if (!b.empty()) c.AddPaths(b, cl::ptClip, true);
   cl::PolyTree tree;
@@ -132,7 +134,29 @@ Region region_from_rings(const std::vector<Ring>& rings) {
   cl::Paths paths;
   for (const auto& r : rings)
     if (r.size() >= 3) paths.push_back(to_path(r));
-  return boolean(paths, {}, cl::ctUnion, cl::pftNonZero);
+  // Not strictly simple: this unites thousands of rings for gathering and shadows, where that
+  // costs a lot; every piece passes through the other booleans afterwards.
+  return boolean(paths, {}, cl::ctUnion, cl::pftNonZero, false);
+}
+
+Region union_closed(const std::vector<Ring>& rings, double close_mm) {
+  // Paths all the way (no PolyTree until the end): the raw union of many small rings can hold
+  // thousands of crack holes, and building a tree of them is quadratic.
+  cl::Paths paths;
+  for (const auto& r : rings)
+    if (r.size() >= 3) paths.push_back(to_path(r));
+  cl::Clipper c;
+  c.AddPaths(paths, cl::ptSubject, true);
+  cl::Paths merged;
+  c.Execute(cl::ctUnion, merged, cl::pftNonZero, cl::pftNonZero);
+  for (double delta : {close_mm, -close_mm}) {
+    cl::ClipperOffset off(4.0, 0.25);
+    off.AddPaths(merged, cl::jtMiter, cl::etClosedPolygon);
+    cl::Paths next;
+    off.Execute(next, delta * kScale);
+    merged.swap(next);
+  }
+  return boolean(merged, {}, cl::ctUnion);
 }
 
 Region intersection(const Region& a, const Region& b) {
@@ -238,6 +262,12 @@ Region convex_region(const std::vector<Vec2>& points) {
   h.resize(k - 1);
   if (h.size() < 3) return {};
   return {PolygonWithHoles{h, {}}};
+}
+
+Region strip_region(Vec2 origin, Vec2 dir, double half_width, double from, double to) {
+  const Vec2 n = perp(dir);
+  return convex_region({origin + from * dir - half_width * n, origin + to * dir - half_width * n,
+                        origin + to * dir + half_width * n, origin + from * dir + half_width * n});
 }
 
 Region clip_half_plane(const Region& a, Vec2 point, Vec2 normal) {

@@ -144,12 +144,12 @@ std::vector<Ring> gathered_triangles(const Mesh& mesh, const PlaneFrame& frame, 
 
 Region slice_mesh(const Mesh& mesh, const PlaneFrame& frame, double gather_mm) {
   std::vector<Ring> rings = slice_loops(mesh, frame);
-  if (gather_mm <= 0) return region_from_rings(rings);
-  Region section = region_from_rings(rings);
-  Region gathered = region_from_rings(gathered_triangles(mesh, frame, gather_mm));
-  // Close hairline cracks between projected triangles.
-  gathered = offset(offset(gathered, 0.05), -0.05);
-  return unite(section, gathered);
+  if (gather_mm <= 0) return unite(region_from_rings(rings), {});
+  // The section and the surface near the plane, projected; hairline cracks between projected
+  // triangles are closed.
+  std::vector<Ring> all = gathered_triangles(mesh, frame, gather_mm);
+  all.insert(all.end(), rings.begin(), rings.end());
+  return union_closed(all, 0.05);
 }
 
 }  // namespace crdbrd

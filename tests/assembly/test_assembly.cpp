@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <optional>
 #include <random>
 #include <string>
@@ -126,6 +127,20 @@ json cross_pieces(const CrossOpts& o) {
 
 std::string dump(const Result& r) { return report(r); }
 
+/// The check of the two-piece cross of `o`, without a mesh.
+Result check_cross(const CrossOpts& o) { return check_design_json(design(cross_pieces(o)), ""); }
+
+/// The cross of `o` must fail, with every kind in `between` reported for pieces 2 and 1, and
+/// (if given) without any failure of kind `absent`.
+void expect_cross_fails(const CrossOpts& o, std::initializer_list<Kind> between, std::optional<Kind> absent = {}) {
+  Result r = check_cross(o);
+  EXPECT_FALSE(r.ok);
+  for (Kind k : between) EXPECT_TRUE(r.has(k, 2, 1)) << dump(r);
+  if (absent) {
+    EXPECT_FALSE(r.has(*absent)) << dump(r);
+  }
+}
+
 /// The message of the first failure of a kind ("" if none).
 std::string message_of(const Result& r, Kind k) {
   for (const Failure& f : r.details)
@@ -167,7 +182,7 @@ std::string write_cube(const std::filesystem::path& file, P3 lo, P3 hi) {
 // ---------------------------------------------------------------------------------------------
 
 TEST(AssemblyCheck, ValidCrossPasses) {
-  Result r = check_design_json(design(cross_pieces({})), "");
+  Result r = check_cross({});
   EXPECT_TRUE(r.ok) << dump(r);
   EXPECT_EQ(r.pieces, 2u);
   EXPECT_EQ(r.collisions_checked, 1u);
@@ -178,7 +193,7 @@ TEST(AssemblyCheck, ValidCrossPasses) {
 TEST(AssemblyCheck, WrongDirectionCollides) {
   CrossOpts o;
   o.dir_t = +1;  // slid up from below: the notch is on the trailing side
-  Result r = check_design_json(design(cross_pieces(o)), "");
+  Result r = check_cross(o);
   EXPECT_FALSE(r.ok);
   EXPECT_TRUE(r.has(Kind::Collision, 2, 1)) << dump(r);
   ASSERT_EQ(r.count(Kind::Collision), 1u) << dump(r);
@@ -191,21 +206,14 @@ TEST(AssemblyCheck, MissingSlitFails) {
   CrossOpts o;
   o.slit2 = false;  // no notch in piece 2 ...
   o.slit2_record = false;  // ... and no slit record
-  Result r = check_design_json(design(cross_pieces(o)), "");
-  EXPECT_FALSE(r.ok);
-  EXPECT_TRUE(r.has(Kind::MissingSlit, 2, 1)) << dump(r);
-  EXPECT_TRUE(r.has(Kind::Collision, 2, 1)) << dump(r);  // and the boards overlap at the end
+  expect_cross_fails(o, {Kind::MissingSlit, Kind::Collision});  // and the boards overlap at the end
 }
 
 TEST(AssemblyCheck, SlitRecordWithoutNotchFails) {
   CrossOpts o;
   o.slit2 = false;  // the record says there is a slit, but the outline has no notch
   o.slit2_record = true;
-  Result r = check_design_json(design(cross_pieces(o)), "");
-  EXPECT_FALSE(r.ok);
-  EXPECT_TRUE(r.has(Kind::BadSlit, 2, 1)) << dump(r);
-  EXPECT_TRUE(r.has(Kind::Collision, 2, 1)) << dump(r);
-  EXPECT_FALSE(r.has(Kind::MissingSlit)) << dump(r);
+  expect_cross_fails(o, {Kind::BadSlit, Kind::Collision}, Kind::MissingSlit);
 }
 
 TEST(AssemblyCheck, BlockedPathFails) {
@@ -338,23 +346,19 @@ TEST(AssemblyCheck, PieceOutsideMeshFails) {
 TEST(AssemblyCheck, PivotNotTouchingFails) {
   CrossOpts o;
   o.offset2 = {0, 80, 0};  // piece 2 moved 80 mm along y: parallel to where it should be
-  Result r = check_design_json(design(cross_pieces(o)), "");
-  EXPECT_FALSE(r.ok);
-  EXPECT_TRUE(r.has(Kind::PivotNotTouching, 2, 1)) << dump(r);
-  EXPECT_TRUE(r.has(Kind::SlitEndsApart, 2, 1)) << dump(r);
-  EXPECT_FALSE(r.has(Kind::Collision)) << dump(r);
+  expect_cross_fails(o, {Kind::PivotNotTouching, Kind::SlitEndsApart}, Kind::Collision);
 }
 
 TEST(AssemblyCheck, NonOrthogonalCrossPasses) {
   CrossOpts o;
   o.angle_deg = 60;  // slit width t*(1+cos 60)/sin 60 = 5.196 mm
-  Result r = check_design_json(design(cross_pieces(o)), "");
+  Result r = check_cross(o);
   EXPECT_TRUE(r.ok) << dump(r);
   o.angle_deg = 45;
-  Result r45 = check_design_json(design(cross_pieces(o)), "");
+  Result r45 = check_cross(o);
   EXPECT_TRUE(r45.ok) << dump(r45);
   o.angle_deg = 120;  // the same with the other orientation of the normal
-  Result r120 = check_design_json(design(cross_pieces(o)), "");
+  Result r120 = check_cross(o);
   EXPECT_TRUE(r120.ok) << dump(r120);
 }
 
@@ -364,7 +368,7 @@ TEST(AssemblyCheck, NonOrthogonalSlitOnlyAsWideAsTheMidPlaneFootprintCollides) {
   CrossOpts o;
   o.angle_deg = 60;
   o.width = kT / std::sin(60 * kPi / 180);
-  Result r = check_design_json(design(cross_pieces(o)), "");
+  Result r = check_cross(o);
   EXPECT_TRUE(r.has(Kind::Collision, 2, 1)) << dump(r);
   EXPECT_FALSE(r.has(Kind::BadSlit)) << dump(r);  // the width rule itself is (t + c)/sin
 }
@@ -374,30 +378,30 @@ TEST(AssemblyCheck, ToleranceOfTheJoint) {
   for (double e : {-0.01, 0.01}) {
     CrossOpts o;
     o.end2 = e;
-    Result r = check_design_json(design(cross_pieces(o)), "");
+    Result r = check_cross(o);
     EXPECT_TRUE(r.ok) << e << "\n" << dump(r);
   }
   // 0.5 mm too short: the boards overlap 0.5 mm along the joint line in the final state
   CrossOpts o;
   o.end2 = -0.5;
-  Result r = check_design_json(design(cross_pieces(o)), "");
+  Result r = check_cross(o);
   EXPECT_TRUE(r.has(Kind::Collision, 2, 1)) << dump(r);
   EXPECT_NE(message_of(r, Kind::Collision).find("final assembly"), std::string::npos) << dump(r);
   // 0.5 mm too deep: no overlap, still touching via the slit walls, ends 0.5 mm apart
   o.end2 = 0.5;
-  Result r2 = check_design_json(design(cross_pieces(o)), "");
+  Result r2 = check_cross(o);
   EXPECT_FALSE(r2.has(Kind::Collision)) << dump(r2);
   EXPECT_FALSE(r2.has(Kind::PivotNotTouching)) << dump(r2);
   EXPECT_TRUE(r2.has(Kind::SlitEndsApart, 2, 1)) << dump(r2);
   // slits 0.1 mm too narrow: the walls sink 0.05 mm into the partner
   CrossOpts n;
   n.width = kT - 0.1;
-  Result r3 = check_design_json(design(cross_pieces(n)), "");
+  Result r3 = check_cross(n);
   EXPECT_TRUE(r3.has(Kind::Collision, 2, 1)) << dump(r3);
   EXPECT_TRUE(r3.has(Kind::BadSlit)) << dump(r3);
   // 0.02 mm too narrow (0.01 per side): tolerated as a collision, still a bad width
   n.width = kT - 0.02;
-  Result r4 = check_design_json(design(cross_pieces(n)), "");
+  Result r4 = check_cross(n);
   EXPECT_FALSE(r4.has(Kind::Collision)) << dump(r4);
   EXPECT_TRUE(r4.has(Kind::BadSlit)) << dump(r4);
   // wider slits with the matching clearance are fine (contact tolerance 0.05 + clearance)

@@ -10,16 +10,16 @@
 #include "crdbrd/planner/board.hpp"
 #include "crdbrd/planner/geometry.hpp"
 #include "crdbrd/planner/polygon.hpp"
+#include "test_support.hpp"
 
 namespace crdbrd {
 namespace {
 
+using namespace test_support;
+
 constexpr double kEps = 1e-9;
 constexpr double kGridEps = 1e-3;  // results through Clipper's 1e-4 mm grid
 const double kSqrt3 = std::sqrt(3.0);
-
-Ring rect(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
-Region rect_region(double x0, double y0, double x1, double y1) { return {PolygonWithHoles{rect(x0, y0, x1, y1), {}}}; }
 
 void expect_vec(Vec3 a, Vec3 b, double tol = kEps) {
   EXPECT_NEAR(a.x, b.x, tol);

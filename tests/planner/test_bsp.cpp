@@ -14,14 +14,14 @@
 #include "crdbrd/planner/castability.hpp"
 #include "crdbrd/planner/planner.hpp"
 #include "crdbrd/planner/polygon.hpp"
+#include "test_support.hpp"
 
 namespace crdbrd {
 namespace {
 
-constexpr double kGridEps = 1e-3;
+using namespace test_support;
 
-Ring rect(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
-Region rect_region(double x0, double y0, double x1, double y1) { return {PolygonWithHoles{rect(x0, y0, x1, y1), {}}}; }
+constexpr double kGridEps = 1e-3;
 
 Board board(int id, const Plane& plane, Region material) {
   Board b;

@@ -14,9 +14,12 @@
 
 #include "crdbrd/planner/design.hpp"
 #include "crdbrd/planner/error.hpp"
+#include "test_support.hpp"
 
 namespace crdbrd {
 namespace {
+
+using namespace test_support;
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -104,16 +107,6 @@ void expect_same_design(const Design& x, const Design& y) {
     EXPECT_EQ(p.area_mm2, q.area_mm2);
     EXPECT_EQ(p.candidate_area_mm2, q.candidate_area_mm2);
   }
-}
-
-template <class F>
-Error error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e;
-  }
-  return Error(ExitCode::ok, "no error");
 }
 
 // ------------------------------------------------------------------------------------------------

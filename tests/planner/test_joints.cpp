@@ -10,16 +10,16 @@
 #include "crdbrd/planner/board.hpp"
 #include "crdbrd/planner/joints.hpp"
 #include "crdbrd/planner/polygon.hpp"
+#include "test_support.hpp"
 
 namespace crdbrd {
 namespace {
 
+using namespace test_support;
+
 constexpr double kEps = 1e-9;
 constexpr double kGridEps = 1e-3;
 const double kSqrt3 = std::sqrt(3.0);
-
-Ring rect(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
-Region rect_region(double x0, double y0, double x1, double y1) { return {PolygonWithHoles{rect(x0, y0, x1, y1), {}}}; }
 
 /// Joint parameters by name (JointParams may grow fields; no positional initialisation).
 JointParams params(double thickness, double clearance, double min_connection) {
@@ -104,11 +104,10 @@ TEST_P(JointsRightAngle, SlitsMeetAtTheMiddleOfTheOverlap) {
   EXPECT_EQ(difference(c.q.material, j.cut_q).size(), 1u);
 }
 
-TEST_P(JointsRightAngle, ZonesAndLineParametersAroundTheOverlap) {
+TEST_P(JointsRightAngle, SidesAndLineParametersAroundTheOverlap) {
   const Vec3 at = GetParam();
   const Cross c = right_angle(at);
   JointParams jp = params(3, 0, 6);
-  jp.min_feature_mm = 1.5;
   const Joint j = plan_joint(c.pf, c.p_material, c.q, {0, 0, 1}, jp);
   ASSERT_TRUE(j.ok) << j.reason;
   // lo, m, hi are parameters along the line in P's (s,t): the overlap [-10,30] and its middle.
@@ -117,33 +116,38 @@ TEST_P(JointsRightAngle, ZonesAndLineParametersAroundTheOverlap) {
   expect_vec(at_tau(j.m), j.meet3);
   expect_vec(at_tau(j.hi), at + Vec3{0, 0, 30});
   EXPECT_NEAR(j.hi - j.lo, j.overlap_mm, 1e-9);
-  // P's zone covers [lo, m], Q's [m, hi], both (width + min_feature) / 2 either side of the line.
-  EXPECT_NEAR(area(j.zone_p), 20 * (3 + 1.5), kGridEps);
-  EXPECT_NEAR(area(j.zone_q), 20 * (3 + 1.5), kGridEps);
-  EXPECT_TRUE(contains(j.zone_p, {0, 0}));       // P's (s,t): z = at.z
-  EXPECT_TRUE(contains(j.zone_p, {2.2, -9.9}));
-  EXPECT_FALSE(contains(j.zone_p, {2.3, 0}));
-  EXPECT_FALSE(contains(j.zone_p, {0, 15}));
-  EXPECT_TRUE(contains(j.zone_q, {0, 20}));      // Q's (s,t)
-  EXPECT_FALSE(contains(j.zone_q, {0, 5}));
-  // The zones are where the partner's material meets this board, not the slits.
-  EXPECT_NEAR(area(intersection(j.zone_p, j.cut_p)), 0.0, kGridEps);
-  EXPECT_NEAR(area(intersection(j.zone_q, j.cut_q)), 0.0, kGridEps);
+  // Each board's side of the joint starts where the slits meet and keeps half the connection.
+  expect_vec(c.pf.to_3d(j.side_p.at), j.meet3);
+  expect_vec(c.q.frame.to_3d(j.side_q.at), j.meet3);
+  EXPECT_NEAR(j.side_p.keep_mm, 3.0, 1e-12);
+  EXPECT_NEAR(j.side_q.keep_mm, 3.0, 1e-12);
+  EXPECT_NEAR(dot(j.side_p.dir, j.p_dir), -1.0, 1e-12);  // P keeps material behind m (before its notch)
+  EXPECT_NEAR(j.side_p.wall_offset_mm, 0.5 * j.width_mm + 0.01, 1e-12);
+  EXPECT_EQ(j.side_p.partner, c.q.id);
 }
 
-TEST_P(JointsRightAngle, JointIntactUntilTheLineIsCut) {
+TEST_P(JointsRightAngle, JointSidesHoldUntilTheLineOrAWallIsCut) {
   const Cross c = right_angle(GetParam());
   const Joint j = plan_joint(c.pf, c.p_material, c.q, {0, 0, 1}, params(3, 0, 6));
   ASSERT_TRUE(j.ok);
-  EXPECT_TRUE(joint_intact(c.p_material, j));
+  // A box in P's (s,t) by line parameter tau and lateral offset.
+  auto box = [&](double tau0, double tau1, double lat0, double lat1) {
+    const Vec2 n = perp(j.p_dir);
+    auto at = [&](double tau, double lat) { return j.p_origin + tau * j.p_dir + lat * n; };
+    return convex_region({at(tau0, lat0), at(tau1, lat0), at(tau1, lat1), at(tau0, lat1)});
+  };
   const Region slit = difference(c.p_material, j.cut_p);
-  EXPECT_TRUE(joint_intact(slit, j));
-  // A notch across the line inside [lo, m] breaks it; one beyond m (in the slit) does not matter.
-  EXPECT_FALSE(joint_intact(difference(slit, rect_region(-5, -2, 5, 0)), j));
-  EXPECT_TRUE(joint_intact(difference(slit, rect_region(-5, 20, 5, 25)), j));
-  // Nothing left near the line.
-  EXPECT_FALSE(joint_intact(rect_region(10, -30, 50, 30), j));
-  EXPECT_FALSE(joint_intact({}, j));
+  EXPECT_TRUE(sides_intact(slit, {j.side_p}));
+  EXPECT_TRUE(sides_intact(difference(c.q.material, j.cut_q), {j.side_q}));
+  // The line behind m, within half the connection, is what the partner's slit holds.
+  EXPECT_FALSE(sides_intact(difference(slit, box(j.m - 2, j.m - 1, -5, 5)), {j.side_p}));
+  // Either wall of P's notch, within half the connection ahead of m, holds the partner.
+  EXPECT_FALSE(sides_intact(difference(slit, box(j.m + 1, j.m + 2, 1.4, 5)), {j.side_p}));
+  EXPECT_FALSE(sides_intact(difference(slit, box(j.m + 1, j.m + 2, -5, -1.4)), {j.side_p}));
+  // Farther away nothing matters.
+  EXPECT_TRUE(sides_intact(difference(slit, box(j.m - 8, j.m - 7, -5, 5)), {j.side_p}));
+  EXPECT_TRUE(sides_intact(difference(slit, box(j.m + 8, j.m + 9, 1.4, 5)), {j.side_p}));
+  EXPECT_FALSE(sides_intact({}, {j.side_p}));
 }
 
 INSTANTIATE_TEST_SUITE_P(Placements, JointsRightAngle,

@@ -8,7 +8,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -18,9 +17,12 @@
 
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/mesh.hpp"
+#include "test_support.hpp"
 
 namespace crdbrd {
 namespace {
+
+using namespace test_support;
 
 namespace fs = std::filesystem;
 
@@ -741,11 +743,6 @@ TEST(MeshMeasures, EmptyAndSimple) {
 
 // ------------------------------------------------------------------------------------------------
 // Real meshes (CGAL's data/meshes)
-
-std::string data_dir() {
-  const char* d = (std::getenv("CRDBRD_TEST_DATA") ? std::getenv("CRDBRD_TEST_DATA") : CRDBRD_TEST_DATA_DEFAULT);
-  return d ? d : "";
-}
 
 TEST(MeshIoRealMeshes, ClosedMeshesLoadWithPositiveVolume) {
   const std::string dir = data_dir();

@@ -6,8 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
 #include <map>
 #include <set>
 #include <string>
@@ -19,43 +17,15 @@
 #include "crdbrd/planner/mesh.hpp"
 #include "crdbrd/planner/planner.hpp"
 #include "crdbrd/planner/polygon.hpp"
+#include "test_support.hpp"
 
 namespace crdbrd {
 namespace {
 
-/// The 12-triangle box [lo, hi], counter-clockwise seen from outside.
-Mesh box_mesh(Vec3 lo, Vec3 hi) {
-  Mesh m;
-  for (int i = 0; i < 8; ++i)
-    m.vertices.push_back({(i & 1) ? hi.x : lo.x, (i & 2) ? hi.y : lo.y, (i & 4) ? hi.z : lo.z});
-  const std::uint32_t quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& q : quads) {
-    m.triangles.push_back({q[0], q[1], q[2]});
-    m.triangles.push_back({q[0], q[2], q[3]});
-  }
-  return m;
-}
+using namespace test_support;
 
 const Mesh& test_box() {
   static const Mesh m = box_mesh({-50, -40, -30}, {50, 40, 30});
-  return m;
-}
-
-std::string data_file(const char* name) {
-  const char* d = (std::getenv("CRDBRD_TEST_DATA") ? std::getenv("CRDBRD_TEST_DATA") : CRDBRD_TEST_DATA_DEFAULT);
-  if (!d) return {};
-  const std::filesystem::path p = std::filesystem::path(d) / name;
-  return std::filesystem::exists(p) ? p.string() : std::string();
-}
-
-const Mesh* elephant() {
-  static const Mesh* m = []() -> const Mesh* {
-    const std::string path = data_file("elephant.off");
-    if (path.empty()) return nullptr;
-    MeshLoadOptions o;
-    o.size_mm = 200;
-    return new Mesh(load_mesh(path, o));
-  }();
   return m;
 }
 
@@ -77,16 +47,6 @@ const PlanResult& elephant_plan(ClipMode clip, int beam) {
 }
 
 Region material_of(const Piece& p) { return {PolygonWithHoles{p.outline, p.holes}}; }
-
-template <class F>
-ExitCode code_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.code();
-  }
-  return ExitCode::ok;
-}
 
 /// Total length of the intersection of two sorted, disjoint interval lists.
 double common_length(const std::vector<std::pair<double, double>>& a, const std::vector<std::pair<double, double>>& b) {

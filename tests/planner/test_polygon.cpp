@@ -9,30 +9,22 @@
 #include <vector>
 
 #include "crdbrd/planner/polygon.hpp"
+#include "test_support.hpp"
 
 namespace crdbrd {
 namespace {
 
+using namespace test_support;
+
 constexpr double kEps = 1e-6;       // for pure double computations
 constexpr double kGridEps = 1e-3;   // for results that went through Clipper's 1e-4 mm grid
 
-/// Axis-aligned rectangle [x0,x1]x[y0,y1], counter-clockwise.
-Ring rect(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
 Ring reversed(Ring r) {
   std::reverse(r.begin(), r.end());
   return r;
 }
-Region rect_region(double x0, double y0, double x1, double y1) {
-  return {PolygonWithHoles{rect(x0, y0, x1, y1), {}}};
-}
 /// 10x10 square with a clockwise 2x2 hole [4,6]^2.
 Region square_with_hole() { return {PolygonWithHoles{rect(0, 0, 10, 10), {reversed(rect(4, 4, 6, 6))}}}; }
-
-std::size_t hole_count(const Region& r) {
-  std::size_t n = 0;
-  for (const auto& p : r) n += p.holes.size();
-  return n;
-}
 
 /// Every outer ring counter-clockwise and every hole clockwise, as polygon.hpp promises.
 void expect_oriented(const Region& r) {

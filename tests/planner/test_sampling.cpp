@@ -5,89 +5,24 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <set>
 #include <string>
-#include <tuple>
 #include <vector>
 
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/mesh.hpp"
 #include "crdbrd/planner/sampling.hpp"
 #include "crdbrd/planner/slicer.hpp"
+#include "test_support.hpp"
 
 namespace crdbrd {
 namespace {
 
+using namespace test_support;
+
 namespace fs = std::filesystem;
-
-using Voxel = std::tuple<int, int, int>;
-
-/// Closed outward surface of unit voxels scaled by `size` (see test_slicer.cpp).
-Mesh voxel_mesh(const std::set<Voxel>& voxels, double size = 1) {
-  Mesh m;
-  std::map<Voxel, std::uint32_t> index;
-  auto vid = [&](int x, int y, int z) {
-    auto [it, fresh] = index.try_emplace({x, y, z}, static_cast<std::uint32_t>(m.vertices.size()));
-    if (fresh) m.vertices.push_back({size * x, size * y, size * z});
-    return it->second;
-  };
-  for (auto [x, y, z] : voxels)
-    for (int axis = 0; axis < 3; ++axis)
-      for (int side : {0, 1}) {
-        int n[3] = {x, y, z};
-        n[axis] += side ? 1 : -1;
-        if (voxels.count({n[0], n[1], n[2]})) continue;
-        const int a = (axis + 1) % 3, b = (axis + 2) % 3;
-        auto corner = [&](int da, int db) {
-          int c[3] = {x, y, z};
-          c[axis] += side;
-          c[a] += da;
-          c[b] += db;
-          return vid(c[0], c[1], c[2]);
-        };
-        const std::uint32_t q0 = corner(0, 0), q1 = corner(1, 0), q2 = corner(1, 1), q3 = corner(0, 1);
-        if (side) {
-          m.triangles.push_back({q0, q1, q2});
-          m.triangles.push_back({q0, q2, q3});
-        } else {
-          m.triangles.push_back({q0, q2, q1});
-          m.triangles.push_back({q0, q3, q2});
-        }
-      }
-  return m;
-}
-
-std::set<Voxel> block(int nx, int ny, int nz, int ox = 0, int oy = 0, int oz = 0) {
-  std::set<Voxel> s;
-  for (int x = 0; x < nx; ++x)
-    for (int y = 0; y < ny; ++y)
-      for (int z = 0; z < nz; ++z) s.insert({ox + x, oy + y, oz + z});
-  return s;
-}
-
-template <class F>
-ExitCode code_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.code();
-  }
-  return ExitCode::ok;
-}
-
-template <class F>
-std::string message_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return {};
-}
 
 // ------------------------------------------------------------------------------------------------
 // parse_grid_spec
@@ -350,19 +285,10 @@ TEST(SamplingGrid, Deterministic) {
   }
 }
 
-std::string data_file(const char* name) {
-  const char* d = (std::getenv("CRDBRD_TEST_DATA") ? std::getenv("CRDBRD_TEST_DATA") : CRDBRD_TEST_DATA_DEFAULT);
-  if (!d) return {};
-  const fs::path p = fs::path(d) / name;
-  return fs::exists(p) ? p.string() : std::string();
-}
-
 TEST(SamplingGrid, ElephantPhaseBeatsABruteForceSweep) {
-  const std::string path = data_file("elephant.off");
-  if (path.empty()) GTEST_SKIP() << "CRDBRD_TEST_DATA not set";
-  MeshLoadOptions o;
-  o.size_mm = 200;
-  const Mesh m = load_mesh(path, o);
+  const Mesh* elephant_mesh = elephant();
+  if (!elephant_mesh) GTEST_SKIP() << "CRDBRD_TEST_DATA not set";
+  const Mesh& m = *elephant_mesh;
   const BBox3 bb = m.bounds();
   const int samples = 64;
   for (int n : {1, 4, 7}) {

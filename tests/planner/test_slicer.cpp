@@ -5,90 +5,26 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
 #include <map>
 #include <numbers>
 #include <set>
 #include <string>
-#include <tuple>
 #include <vector>
 
 #include "crdbrd/planner/mesh.hpp"
 #include "crdbrd/planner/polygon.hpp"
 #include "crdbrd/planner/slicer.hpp"
+#include "test_support.hpp"
 
 namespace crdbrd {
 namespace {
 
-using Voxel = std::tuple<int, int, int>;
-
-/// The closed surface of a set of unit voxels (scaled by `size`, shifted by `lo`): every face
-/// between a filled and an empty cell as two triangles, counter-clockwise seen from outside,
-/// vertices welded on the integer lattice. A cube of n^3 voxels is a subdivided cube with vertex
-/// layers at every integer coordinate.
-Mesh voxel_mesh(const std::set<Voxel>& voxels, double size = 1, Vec3 lo = {0, 0, 0}) {
-  Mesh m;
-  std::map<Voxel, std::uint32_t> index;
-  auto vid = [&](int x, int y, int z) {
-    auto [it, fresh] = index.try_emplace({x, y, z}, static_cast<std::uint32_t>(m.vertices.size()));
-    if (fresh) m.vertices.push_back({lo.x + size * x, lo.y + size * y, lo.z + size * z});
-    return it->second;
-  };
-  for (auto [x, y, z] : voxels) {
-    for (int axis = 0; axis < 3; ++axis)
-      for (int side : {0, 1}) {
-        int n[3] = {x, y, z};
-        n[axis] += side ? 1 : -1;
-        if (voxels.count({n[0], n[1], n[2]})) continue;
-        // The face at coordinate (x,y,z)[axis] + side, spanned by the two other axes a, b with
-        // (axis, a, b) cyclic so that e_a x e_b = +e_axis.
-        const int a = (axis + 1) % 3, b = (axis + 2) % 3;
-        auto corner = [&](int da, int db) {
-          int c[3] = {x, y, z};
-          c[axis] += side;
-          c[a] += da;
-          c[b] += db;
-          return vid(c[0], c[1], c[2]);
-        };
-        const std::uint32_t q0 = corner(0, 0), q1 = corner(1, 0), q2 = corner(1, 1), q3 = corner(0, 1);
-        if (side) {  // outward normal +e_axis: (0,0),(1,0),(1,1),(0,1) is counter-clockwise
-          m.triangles.push_back({q0, q1, q2});
-          m.triangles.push_back({q0, q2, q3});
-        } else {
-          m.triangles.push_back({q0, q2, q1});
-          m.triangles.push_back({q0, q3, q2});
-        }
-      }
-  }
-  return m;
-}
-
-std::set<Voxel> block(int nx, int ny, int nz, int ox = 0, int oy = 0, int oz = 0) {
-  std::set<Voxel> s;
-  for (int x = 0; x < nx; ++x)
-    for (int y = 0; y < ny; ++y)
-      for (int z = 0; z < nz; ++z) s.insert({ox + x, oy + y, oz + z});
-  return s;
-}
-
-/// The 12-triangle box [lo, hi].
-Mesh box_mesh(Vec3 lo, Vec3 hi) {
-  Mesh m = voxel_mesh(block(1, 1, 1));
-  for (Vec3& v : m.vertices) v = {lo.x + v.x * (hi.x - lo.x), lo.y + v.y * (hi.y - lo.y), lo.z + v.z * (hi.z - lo.z)};
-  return m;
-}
+using namespace test_support;
 
 PlaneFrame frame_at(Vec3 normal, double offset, Vec3 near = {0, 0, 0}) {
   return make_frame(Plane{normalized(normal), offset / norm(normal)}, near);
 }
 Plane plane_of(Vec3 normal, double offset) { return Plane{normalized(normal), offset / norm(normal)}; }
-
-std::size_t hole_count(const Region& r) {
-  std::size_t n = 0;
-  for (const auto& p : r) n += p.holes.size();
-  return n;
-}
 
 /// A valid slice: outer rings counter-clockwise, holes clockwise, at least 3 vertices each.
 void expect_well_formed(const Region& r) {
@@ -373,24 +309,6 @@ TEST(SlicerGather, GatheringNeverLosesArea) {
 
 // ------------------------------------------------------------------------------------------------
 // A real mesh: the elephant at 200 mm
-
-std::string data_file(const char* name) {
-  const char* d = (std::getenv("CRDBRD_TEST_DATA") ? std::getenv("CRDBRD_TEST_DATA") : CRDBRD_TEST_DATA_DEFAULT);
-  if (!d) return {};
-  const std::filesystem::path p = std::filesystem::path(d) / name;
-  return std::filesystem::exists(p) ? p.string() : std::string();
-}
-
-const Mesh* elephant() {
-  static const Mesh* m = [] () -> const Mesh* {
-    const std::string path = data_file("elephant.off");
-    if (path.empty()) return nullptr;
-    MeshLoadOptions o;
-    o.size_mm = 200;
-    return new Mesh(load_mesh(path, o));
-  }();
-  return m;
-}
 
 TEST(SlicerElephant, ManyPlanesAreConsistent) {
   const Mesh* m = elephant();

@@ -13,6 +13,18 @@
 
 namespace crdbrd {
 
+/// One board's part in holding a joint. From the slits' meeting point `at` (s,t), the board
+/// must keep material for `keep_mm` along the crossing line in `dir` (where the partner's notch
+/// holds it), and along both walls of its own slit in -dir, `wall_offset_mm` to either side
+/// (where it holds the partner). Otherwise the boards touch over less than the minimal
+/// connection and the joint loosens.
+struct JointSide {
+  int partner = 0;
+  Vec2 at, dir;
+  double keep_mm = 0;
+  double wall_offset_mm = 0;
+};
+
 /// A piece placed in an intermediate model (what becomes a design Piece).
 struct Board {
   int id = 0;
@@ -24,7 +36,7 @@ struct Board {
   std::optional<Vec2> direction;  ///< unit, in (s,t)
   Vec3 pivot_point;               ///< c (§4.2), 3D
   std::vector<Slit> slits;
-  Region joint_zones;             ///< where its joints touch their partners: later cuts keep out
+  std::vector<JointSide> joint_sides;  ///< its sides of its joints: later cuts must leave them
   std::uint64_t version = 0;      ///< changes whenever material does (keys the planner's caches)
   double candidate_area_mm2 = 0;
 };

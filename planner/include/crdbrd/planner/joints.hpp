@@ -12,7 +12,6 @@ namespace crdbrd {
 
 struct JointParams {
   double thickness_mm = 3;
-  double min_feature_mm = 1.5;  ///< margin of the joint zones
   double clearance_mm = 0;
   double min_connection_mm = 6;  ///< minimal overlap length along the line
 };
@@ -25,22 +24,23 @@ struct Joint {
   Vec3 meet3;                ///< 3D point where the slits' ends meet (the pivot point c)
   Slit slit_p, slit_q;       ///< in P's and Q's (s,t)
   Region cut_p, cut_q;       ///< the slit rectangles to remove from P and Q
-  /// The contact zones around the overlap, P's side [lo, m] and Q's side [m, hi], widened by
-  /// half a minimal feature: no later cut may enter them, or the joint would weaken.
-  Region zone_p, zone_q;
+  /// Each board's side of the contact: half the minimal connection on either side of m.
+  JointSide side_p, side_q;
   Vec2 p_origin, p_dir;      ///< the crossing line in P's (s,t); tau = dot(x - p_origin, p_dir)
   double lo = 0, m = 0, hi = 0;  ///< the overlap [lo, hi] and the slits' meeting point, as tau
 };
 
-/// True when P's `material` still holds its side of the joint: the crossing line runs through
-/// material from the overlap's start to the meeting point.
-bool joint_intact(const Region& material, const Joint& joint);
+
 
 /// Plans the joint of P (moving along d3, a unit 3D vector along the crossing line) with Q.
 /// `p_material` is P's current material (P's frame). Fails (ok = false, reason set) when the
 /// overlap is shorter than min_connection, or a slit would cross a contour more than once.
 Joint plan_joint(const PlaneFrame& p_frame, const Region& p_material, const Board& q, Vec3 d3,
                  const JointParams& params);
+
+/// True when `material` still holds every joint side (material along each side's line from its
+/// meeting point for at least keep_mm).
+bool sides_intact(const Region& material, const std::vector<JointSide>& sides);
 
 /// Applies a slit cut to a board's material. Returns false (board untouched) when the cut would
 /// sever the board or leave a sliver thinner than `min_feature_mm`.

@@ -33,6 +33,10 @@ bool contains(const Region& region, Vec2 p);
 /// each connected component with its holes becomes one PolygonWithHoles.
 Region region_from_rings(const std::vector<Ring>& rings);
 
+/// Union of many rings (non-zero rule, e.g. thousands of projected triangles); cracks and gaps
+/// narrower than 2 * close_mm are closed (a morphological closing).
+Region union_closed(const std::vector<Ring>& rings, double close_mm);
+
 Region intersection(const Region& a, const Region& b);
 /// Union of many regions in one pass.
 Region unite_all(const std::vector<Region>& regions);
@@ -40,6 +44,9 @@ Region difference(const Region& a, const Region& b);
 Region unite(const Region& a, const Region& b);
 /// Grows (delta > 0) or shrinks (delta < 0) by delta mm with mitred corners.
 Region offset(const Region& a, double delta_mm);
+/// The rectangle around the line origin + tau*dir (dir unit) for tau in [from, to], reaching
+/// half_width to either side.
+Region strip_region(Vec2 origin, Vec2 dir, double half_width, double from, double to);
 /// The part of `a` on the side of the line through `point` where dot(x - point, normal) >= 0.
 Region clip_half_plane(const Region& a, Vec2 point, Vec2 normal);
 /// Douglas–Peucker simplification of every ring: no vertex moves the outline by more than
