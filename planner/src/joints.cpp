@@ -51,15 +51,9 @@ Joint plan_joint(const PlaneFrame& pf, const Region& p_material, const Board& q,
   const double reach_q = region_radius(q.material, lq.origin) + std::fabs(q_shift) + 1;
   j.cut_p = strip_region(p0, dp, 0.5 * j.width_mm, m, m + 2 * reach_p);
   j.cut_q = strip_region(lq.origin, dq, 0.5 * j.width_mm, m - q_shift - 2 * reach_q, m - q_shift);
-  // The mouths are where the notches leave the material: the far ends of the removed parts
-  // along the line (a contour slanted across the slit opens it beyond the centre line's exit).
-  double mouth_p = pb, mouth_q = qa - q_shift;
-  for (const auto& poly : intersection(p_material, j.cut_p))
-    for (Vec2 v : poly.outer) mouth_p = std::max(mouth_p, dot(v - p0, dp));
-  for (const auto& poly : intersection(q.material, j.cut_q))
-    for (Vec2 v : poly.outer) mouth_q = std::min(mouth_q, dot(v - lq.origin, dq));
-  j.slit_p = {q.id, p0 + mouth_p * dp, p0 + m * dp, j.width_mm};
-  j.slit_q = {0, lq.origin + mouth_q * dq, lq.origin + (m - q_shift) * dq, j.width_mm};
+  // Mouths where the centre line leaves the material; locate_mouths() refines them.
+  j.slit_p = {q.id, p0 + pb * dp, p0 + m * dp, j.width_mm};
+  j.slit_q = {0, lq.origin + (qa - q_shift) * dq, lq.origin + (m - q_shift) * dq, j.width_mm};
   j.meet3 = lp.origin3 + m * d3;
   const double wall = 0.5 * j.width_mm + 0.01;
   j.side_p = {q.id, p0 + m * dp, -dp, 0.5 * jp.min_connection_mm, wall};
@@ -68,14 +62,28 @@ Joint plan_joint(const PlaneFrame& pf, const Region& p_material, const Board& q,
   j.p_dir = dp;
   j.lo = lo, j.m = m, j.hi = hi;
   // Both boards need both walls of their slits (and their own material under the partner's
-  // notch) along half the connection, or the joint does not lock.
-  if (!sides_intact(difference(p_material, j.cut_p), {j.side_p}) ||
-      !sides_intact(difference(q.material, j.cut_q), {j.side_q})) {
+  // notch) along half the connection, or the joint does not lock. The walls lie just outside
+  // the slits and the material under the notch before m, so the uncut boards tell.
+  if (!sides_intact(p_material, {j.side_p}) || !sides_intact(q.material, {j.side_q})) {
     j.reason = "a slit would lose a wall: a board is too thin at the joint";
     return j;
   }
   j.ok = true;
   return j;
+}
+
+void locate_mouths(Joint& j, const Region& p_material, const Region& q_material) {
+  // Each notch leaves its material at the farthest point of the removed part, out along the
+  // slit: a contour slanted across a slit opens it beyond the centre line's exit.
+  auto refine = [](Slit& slit, const Region& removed) {
+    const Vec2 out = normalized(slit.mouth - slit.end);
+    double ext = 0;
+    for (const auto& poly : removed)
+      for (Vec2 v : poly.outer) ext = std::max(ext, dot(v - slit.mouth, out));
+    slit.mouth = slit.mouth + ext * out;
+  };
+  refine(j.slit_p, intersection(p_material, j.cut_p));
+  refine(j.slit_q, intersection(q_material, j.cut_q));
 }
 
 bool sides_intact(const Region& material, const std::vector<JointSide>& sides) {
@@ -125,12 +133,14 @@ bool cut_slit(Region& material, const Region& cut, double min_feature_mm) {
   return true;
 }
 
+Region component_containing(const Region& material, Vec2 keep) {
+  for (const auto& poly : material)
+    if (contains(poly, keep)) return {poly};
+  return {};
+}
+
 Region clean_part(const Region& material, Vec2 keep, double min_feature_mm) {
-  auto pick = [&](const Region& reg) -> Region {
-    for (const auto& poly : reg)
-      if (contains(poly, keep)) return {poly};
-    return {};
-  };
+  auto pick = [&](const Region& reg) { return component_containing(reg, keep); };
   Region comp = pick(material);
   if (comp.empty()) return {};
   const double r = 0.5 * min_feature_mm;

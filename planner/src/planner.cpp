@@ -21,6 +21,7 @@
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/joints.hpp"
 #include "crdbrd/planner/slicer.hpp"
+#include "parallel.hpp"
 #include "surface_distance.hpp"
 
 namespace crdbrd {
@@ -67,22 +68,7 @@ std::uint64_t next_version() {
   return ++counter;
 }
 
-/// Runs f(i) for i in [0, n) on all cores; results land by index, so the outcome is deterministic.
-template <class F>
-void parallel_for(std::size_t n, F&& f) {
-  const std::size_t workers = std::max(1u, std::thread::hardware_concurrency());
-  if (n <= 1 || workers == 1) {
-    for (std::size_t i = 0; i < n; ++i) f(i);
-    return;
-  }
-  std::atomic<std::size_t> next{0};
-  std::vector<std::future<void>> jobs;
-  for (std::size_t w = 0; w < std::min(workers, n); ++w)
-    jobs.push_back(std::async(std::launch::async, [&] {
-      for (std::size_t i; (i = next.fetch_add(1)) < n;) f(i);
-    }));
-  for (auto& j : jobs) j.get();
-}
+using detail::parallel_for;
 
 double model_area(const Model& m) {
   double a = 0;
@@ -265,13 +251,13 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
   if (s.mode == ClipMode::exact) {
     // Exact clipping removes exactly the shadows: a superset of what the BSP's third rule would
     // remove cell by cell, so the tree is not consulted for clipping here.
-    part = clean_part(difference(cand.region, shadows), keep, s.min_feature);
+    part = component_containing(difference(cand.region, shadows), keep);
     if (part.empty()) return std::nullopt;
   } else {
     // §4.2: the extended BSP tree applies the three rules, keeping the half-spaces containing c.
     BspQuery query{pf, cand.region, q.id, c, d3, s.t, s.gap, s.mode};
     const BspFilterResult fr = m.bsp.filter(query);
-    part = clean_part(fr.kept, keep, s.min_feature);
+    part = component_containing(fr.kept, keep);
     if (part.empty()) return std::nullopt;
     if (!clip_path_monotone(part, fr.clip_lines, d2)) return std::nullopt;
     if (sweep_overlap_mm2(part, shadows) > 1e-6) return std::nullopt;
@@ -283,8 +269,9 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
       parallels.push_back(i);
 
   // §4.5: the pivot joint on what is left, then joints with the other boards met along d.
-  const Joint j = plan_joint(pf, part, q, d3, s.jp);
+  Joint j = plan_joint(pf, part, q, d3, s.jp);
   if (!j.ok) return std::nullopt;
+  locate_mouths(j, part, q.material);
   part = difference(part, j.cut_p);
   std::vector<std::pair<int, Joint>> extra;
   JointParams side = s.jp;
@@ -295,6 +282,7 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
     if (sweep_overlap_mm2(part, sh) <= 1e-6) continue;
     Joint jr = plan_joint(pf, part, *r, d3, side);
     if (jr.ok) {
+      locate_mouths(jr, part, r->material);
       part = difference(part, jr.cut_p);
       extra.push_back({r->id, std::move(jr)});
     } else if (s.mode == ClipMode::exact) {

@@ -7,6 +7,7 @@
 
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/slicer.hpp"
+#include "parallel.hpp"
 
 namespace crdbrd {
 namespace {
@@ -156,13 +157,14 @@ class AxisSweep {
 }  // namespace
 
 std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int phase_samples) {
-  std::vector<SamplePlane> out;
   const BBox3 box = mesh.bounds();
   const int counts[3] = {spec.x, spec.y, spec.z};
   const char* names[3] = {"grid-x", "grid-y", "grid-z"};
-  for (int axis = 0; axis < 3; ++axis) {
+  double best_phases[3] = {0, 0, 0};
+  detail::parallel_for(3, [&](std::size_t axis_index) {
+    const int axis = static_cast<int>(axis_index);
     const int n = counts[axis];
-    if (n <= 0) continue;
+    if (n <= 0) return;
     const double lo = box.min[axis], hi = box.max[axis];
     const double spacing = (hi - lo) / n;
     AxisSweep sweep(mesh, axis, lo, hi, std::clamp(static_cast<int>(mesh.triangles.size() / 64), 16, 4096));
@@ -177,11 +179,17 @@ std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int
           (tie && std::fabs(phase - 0.5 * spacing) < std::fabs(best_phase - 0.5 * spacing)))
         best_area = std::max(best_area, total), best_phase = phase;
     }
+    best_phases[axis] = best_phase;
+  });
+  std::vector<SamplePlane> out;
+  for (int axis = 0; axis < 3; ++axis) {
+    const int n = counts[axis];
+    const double spacing = (box.max[axis] - box.min[axis]) / std::max(n, 1);
     for (int k = 0; k < n; ++k) {
       Plane p;
       p.normal = Vec3{};
       p.normal[axis] = 1;
-      p.offset = lo + best_phase + k * spacing;
+      p.offset = box.min[axis] + best_phases[axis] + k * spacing;
       out.push_back({p, names[axis]});
     }
   }

@@ -211,8 +211,11 @@ TEST(JointsPlan, MouthWhereASlantedContourLeavesTheSlit) {
   // t = 30.15, beyond the centre line's exit at t = 30: the mouth is at the far end.
   Cross c = right_angle({0, 0, 0});
   c.p_material = {PolygonWithHoles{{{-50, -30}, {50, -30}, {50, 25}, {-50, 35}}, {}}};
-  const Joint j = plan_joint(c.pf, c.p_material, c.q, {0, 0, 1}, params(3, 0, 6));
+  Joint j = plan_joint(c.pf, c.p_material, c.q, {0, 0, 1}, params(3, 0, 6));
   ASSERT_TRUE(j.ok) << j.reason;
+  // plan_joint puts the mouth where the centre line leaves the material; locate_mouths moves it.
+  EXPECT_NEAR(j.slit_p.mouth.y, 30, 2e-4);
+  locate_mouths(j, c.p_material, c.q.material);
   EXPECT_NEAR(j.slit_p.mouth.x, 0, 1e-6);
   EXPECT_NEAR(j.slit_p.mouth.y, 30.15, 2e-4);
   // The overlap is measured on the centre line: [-10, 30].

@@ -38,6 +38,11 @@ struct Joint {
 Joint plan_joint(const PlaneFrame& p_frame, const Region& p_material, const Board& q, Vec3 d3,
                  const JointParams& params);
 
+/// Moves the slits' mouths to where the notches really leave the materials (a contour slanted
+/// across a slit opens it beyond the centre line's exit). Call on the final joint, with the
+/// materials it was planned on, before the cuts.
+void locate_mouths(Joint& joint, const Region& p_material, const Region& q_material);
+
 /// True when `material` still holds every joint side (material along each side's line from its
 /// meeting point for at least keep_mm).
 bool sides_intact(const Region& material, const std::vector<JointSide>& sides);
@@ -45,6 +50,9 @@ bool sides_intact(const Region& material, const std::vector<JointSide>& sides);
 /// Applies a slit cut to a board's material. Returns false (board untouched) when the cut would
 /// sever the board or leave a sliver thinner than `min_feature_mm`.
 bool cut_slit(Region& material, const Region& cut, double min_feature_mm);
+
+/// The connected part of `material` containing `keep` (empty when none does).
+Region component_containing(const Region& material, Vec2 keep);
 
 /// Removes slivers thinner than min_feature_mm and keeps the connected part containing `keep`.
 /// Returns an empty region when `keep` is not in the material.
