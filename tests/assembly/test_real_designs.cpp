@@ -1,6 +1,8 @@
-/// The product's promise on real meshes: run the planner CLI ($CRDBRD_BIN plan MESH --grid N
+/// The product's promise on real meshes: run the planner CLI ($CRDBRD_BIN plan MESH OPTIONS
 /// --size 200 -o design.json) on CGAL's test meshes and check every design independently.
-/// One test case per (mesh, grid), so that ctest runs them in parallel.
+/// Five meshes at --grid 4 and --grid 8, and the other planner modes (half-space clipping,
+/// gathering, oblique manual planes, thick boards with clearance, press fit). One test case per
+/// design, so that ctest runs them in parallel.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -9,7 +11,7 @@
 #include <sstream>
 #include <string>
 #include <sys/wait.h>
-#include <tuple>
+#include <vector>
 #include <unistd.h>
 
 #include "assembly_check.hpp"
@@ -51,10 +53,17 @@ std::string slurp(const fs::path& p, std::size_t max = 4000) {
   return s;
 }
 
-class RealDesign : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
+struct Case {
+  std::string mesh_name;
+  std::string options;  // planner options besides --size and -o
+  std::string name;     // test name suffix
+};
+
+class RealDesign : public ::testing::TestWithParam<Case> {};
 
 TEST_P(RealDesign, PlannerDesignIsConstructible) {
-  const auto& [mesh_name, grid] = GetParam();
+  const Case& c = GetParam();
+  const std::string& mesh_name = c.mesh_name;
   const std::string data = env("CRDBRD_TEST_DATA", kDataDefault), bin = env("CRDBRD_BIN", kBinDefault);
   ASSERT_FALSE(data.empty()) << "CRDBRD_TEST_DATA is not set (run through ctest)";
   ASSERT_FALSE(bin.empty()) << "CRDBRD_BIN is not set and the crdbrd target was not configured";
@@ -63,34 +72,44 @@ TEST_P(RealDesign, PlannerDesignIsConstructible) {
   ASSERT_TRUE(fs::exists(bin)) << "planner CLI " << bin << " not built";
 
   fs::path dir = fs::temp_directory_path() /
-                 ("crdbrd_real_" + fs::path(mesh_name).stem().string() + "_g" + std::to_string(grid) + "_" +
-                  std::to_string(::getpid()));
+                 ("crdbrd_real_" + c.name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const fs::path design = dir / "design.json", log = dir / "plan.log";
-  std::string cmd = quote(bin) + " plan " + quote(mesh.string()) + " --grid " + std::to_string(grid) +
-                    " --size 200 -o " + quote(design.string()) + " > " + quote(log.string()) + " 2>&1";
+  std::string cmd = quote(bin) + " plan " + quote(mesh.string()) + " " + c.options + " --size 200 -o " +
+                    quote(design.string()) + " > " + quote(log.string()) + " 2>&1";
   int st = std::system(cmd.c_str());
   int code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   ASSERT_EQ(code, 0) << cmd << "\n" << slurp(log);
   ASSERT_TRUE(fs::exists(design)) << "planner exited 0 but wrote no " << design;
 
   assembly_check::Result r = assembly_check::check_design_file(design.string(), mesh.string());
-  EXPECT_TRUE(r.ok) << mesh_name << " --grid " << grid << "\n" << assembly_check::report(r, 60);
+  EXPECT_TRUE(r.ok) << mesh_name << " " << c.options << "\n" << assembly_check::report(r, 60);
   EXPECT_GT(r.pieces, 1u);
   EXPECT_TRUE(r.mesh_checked) << assembly_check::report(r);
-  std::printf("%s --grid %d: %zu pieces, %zu pairs checked, %zu samples, %.3f s\n", mesh_name.c_str(), grid,
+  std::printf("%s %s: %zu pieces, %zu pairs checked, %zu samples, %.3f s\n", mesh_name.c_str(), c.options.c_str(),
               r.pieces, r.collisions_checked, r.samples_tested, r.seconds);
   if (r.ok) fs::remove_all(dir);  // keep the design of a failure for inspection
   else std::printf("design kept in %s\n", dir.c_str());
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Meshes, RealDesign,
-    ::testing::Combine(::testing::Values("elephant.off", "armadillo.off", "bunny00.off", "cow.off", "camel.off"),
-                       ::testing::Values(4, 8)),
-    [](const ::testing::TestParamInfo<RealDesign::ParamType>& p) {
-      return fs::path(std::get<0>(p.param)).stem().string() + "_grid" + std::to_string(std::get<1>(p.param));
-    });
+std::vector<Case> cases() {
+  std::vector<Case> out;
+  for (const char* mesh : {"elephant.off", "armadillo.off", "bunny00.off", "cow.off", "camel.off"})
+    for (int grid : {4, 8})
+      out.push_back({mesh, "--grid " + std::to_string(grid),
+                     fs::path(mesh).stem().string() + "_grid" + std::to_string(grid)});
+  out.push_back({"elephant.off", "--grid 6 --clip half-space", "elephant_halfspace"});
+  out.push_back({"bunny00.off", "--grid 6 --clip half-space", "bunny00_halfspace"});
+  out.push_back({"bunny00.off", "--grid 6 --gather 2", "bunny00_gather"});
+  out.push_back({"elephant.off", "--grid 5 --gather 3", "elephant_gather"});
+  out.push_back({"camel.off", "--grid 3x5x2 --plane 1,1,0,0 --plane 0,1,1,10", "camel_oblique"});
+  out.push_back({"cow.off", "--grid 6 --thickness 5 --clearance 0.2", "cow_thick"});
+  out.push_back({"armadillo.off", "--grid 6 --clearance -0.1 --beam 1", "armadillo_pressfit"});
+  return out;
+}
+
+INSTANTIATE_TEST_SUITE_P(Meshes, RealDesign, ::testing::ValuesIn(cases()),
+                         [](const ::testing::TestParamInfo<Case>& p) { return p.param.name; });
 
 }  // namespace

@@ -2,65 +2,23 @@
 // code, print "crdbrd: error: " with a message naming the file and the problem on stderr, and
 // leave no design file behind. The program is $CRDBRD_BIN (set by CTest).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cstdint>
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <string>
+
+#include "cli_support.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using cli_support::Result;
 
-std::string shell_quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
-struct Result {
-  int exit_code = -1;
-  std::string err;
-};
-
-class CliMeshErrors : public ::testing::Test {
+class CliMeshErrors : public cli_support::CliTest {
  protected:
-  void SetUp() override {
-    const char* bin = std::getenv("CRDBRD_BIN");
-    bin_ = bin && *bin ? bin : CRDBRD_BIN_DEFAULT;
-    ASSERT_TRUE(fs::exists(bin_)) << bin_ << " not found: build the crdbrd target";
-    std::string tmpl = (fs::temp_directory_path() / "crdbrd_cli_mesh_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(tmpl.data()), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override {
-    std::error_code ec;
-    if (!dir_.empty()) fs::remove_all(dir_, ec);
-  }
-
-  std::string write(const std::string& name, const std::string& content) {
-    const std::string path = (dir_ / name).string();
-    std::ofstream(path, std::ios::binary) << content;
-    return path;
-  }
-
   /// Runs `crdbrd plan MESH -o OUT.json EXTRA` and collects its exit code and stderr.
   Result plan(const std::string& mesh, const std::string& extra = "") {
-    const std::string err = (dir_ / "stderr.txt").string();
-    const std::string cmd = shell_quote(bin_) + " plan " + shell_quote(mesh) + " -o " + shell_quote(out()) + " " +
-                            extra + " >/dev/null 2>" + shell_quote(err);
-    const int status = std::system(cmd.c_str());
-    Result r;
-    if (status != -1 && WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
-    std::ifstream in(err);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    r.err = ss.str();
-    return r;
+    return run("plan " + cli_support::shell_quote(mesh) + " -o " + cli_support::shell_quote(out()) + " " + extra);
   }
   std::string out() const { return (dir_ / "OUT.json").string(); }
 
@@ -76,8 +34,6 @@ class CliMeshErrors : public ::testing::Test {
     EXPECT_FALSE(fs::exists(out())) << "a design file was written for a bad mesh";
   }
 
-  std::string bin_;
-  fs::path dir_;
 };
 
 constexpr int kFileUnreadable = 3, kBadFormat = 4, kBadMesh = 5, kUsage = 2;
