@@ -2,6 +2,7 @@
 // Errors from the libraries arrive as crdbrd::Error and leave here as a message and an exit code.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -33,23 +34,42 @@ struct PlanArgs {
   bool quiet = false;
 };
 
+/// A finite number above zero (or at least zero): CLI11's own range validators print the whole
+/// double range in their message; this one says what is wanted.
+CLI::Validator number_above_zero(bool zero_allowed) {
+  const std::string want = zero_allowed ? "zero or a positive number" : "a positive number";
+  return CLI::Validator(
+      [=](std::string& v) -> std::string {
+        double x = NAN;
+        try {
+          x = std::stod(v);
+        } catch (...) {
+        }
+        const bool ok = std::isfinite(x) && (x > 0 || (zero_allowed && x == 0));
+        return ok ? std::string() : "must be " + want + ", got " + v;
+      },
+      zero_allowed ? "NON-NEGATIVE" : "POSITIVE");
+}
+CLI::Validator positive() { return number_above_zero(false); }
+CLI::Validator non_negative() { return number_above_zero(true); }
+
 void add_plan_options(CLI::App& cmd, PlanArgs& a) {
   cmd.add_option("mesh", a.mesh, "Closed triangle mesh: OFF, STL (ASCII/binary), OBJ or PLY")
       ->default_str(CRDBRD_DEFAULT_MESH);
   cmd.add_option("-o,--output", a.output, "Design file to write (JSON, written atomically)")->capture_default_str();
   auto* size = cmd.add_option("--size", a.size_mm, "Scale so the largest bounding-box side is MM millimetres")
-                   ->capture_default_str();
+                   ->capture_default_str()->check(positive());
   cmd.add_option("--scale", a.scale, "Multiply the mesh coordinates by F instead of --size (file units -> mm)")
-      ->excludes(size);
+      ->excludes(size)->check(positive());
   cmd.add_option("--grid", a.grid, "Axis-aligned planes per axis: N or NxMxK (§6.1); 0 for none")->capture_default_str();
   cmd.add_option("--plane", a.planes, "A manual plane nx,ny,nz,d (mm, design coordinates: centred mesh); repeatable");
-  cmd.add_option("--planes", a.planes_file, "File of manual planes, one 'nx,ny,nz,d' per line");
+  cmd.add_option("--planes-file", a.planes_file, "File of manual planes, one 'nx,ny,nz,d' per line");
   cmd.add_option("--gather", a.gather_mm, "Project the surface within MM of each plane into its slice (§4.4)")
-      ->check(CLI::NonNegativeNumber);
-  cmd.add_option("--thickness", a.thickness_mm, "Board thickness in mm")->capture_default_str()->check(CLI::PositiveNumber);
+      ->check(non_negative());
+  cmd.add_option("--thickness", a.thickness_mm, "Board thickness in mm")->capture_default_str()->check(positive());
   cmd.add_option("--clearance", a.clearance_mm, "Added to every slit width in mm (negative: press fit)")->capture_default_str();
   cmd.add_option("--min-connection", a.min_connection_mm, "Minimal joint overlap in mm (default 2 x thickness)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(non_negative());
   cmd.add_option("--beam", a.beam, "Intermediate models kept by the insertion-order search (§5)")
       ->capture_default_str()->check(CLI::Range(1, 64));
   cmd.add_option("--clip", a.clip, "exact: remove only what the sliding path needs; half-space: the paper's rule")
@@ -86,6 +106,9 @@ int run_plan(PlanArgs& a) {
   r.design.source.triangles = mesh.triangles.size();
   r.design.source.transform = report.transform;
   write_design(r.design, a.output);
+  if (r.design.pieces.size() == 1)
+    std::cerr << "crdbrd: warning: only one piece: no other slice could join it (try more planes, a smaller "
+                 "--min-connection or a larger --size)\n";
   if (!a.quiet) {
     const BBox3 b = mesh.bounds();
     std::printf("mesh        %s: %zu triangles, %.1f x %.1f x %.1f mm\n", a.mesh.c_str(), mesh.triangles.size(),

@@ -308,7 +308,7 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
   p.material = std::move(part);
   p.pivot = q.id;
   p.direction = d2;
-  p.pivot_point = c;
+  p.pivot_point = j.meet3;
   p.candidate_area_mm2 = cand.area;
   p.slits.push_back(j.slit_p);
   for (const auto& [rid, jr] : extra) p.slits.push_back(jr.slit_p);
@@ -543,7 +543,8 @@ PlanResult plan(const Mesh& mesh, const PlanOptions& o) {
   result.timings.slicing_s = std::chrono::duration<double>(t2 - t1).count();
   if (cands.empty())
     throw Error(ExitCode::plan_failed, "no plane cuts the mesh in a piece of at least " +
-                                           std::to_string(s.min_area) + " mm²; use more planes or a larger --size");
+                                           std::to_string(static_cast<long>(std::ceil(s.min_area))) +
+                                           " mm²; use more planes or a larger --size");
 
   std::vector<int> order(cands.size());
   std::iota(order.begin(), order.end(), 0);

@@ -28,6 +28,9 @@ class CliPlan : public cli_support::CliTest {
   Result plan(const std::string& options, const std::string& mesh = elephant()) {
     return run("plan " + shell_quote(mesh) + " -o " + shell_quote(design()) + " " + options);
   }
+  Result run_scale(const std::string& f) {
+    return run("plan " + shell_quote(elephant()) + " -o " + shell_quote(design()) + " --scale " + f);
+  }
   void expect_error(const Result& r, int code, const std::string& phrase) {
     EXPECT_EQ(r.exit_code, code) << r.err;
     EXPECT_NE(r.err.find(phrase), std::string::npos) << "expected \"" << phrase << "\" in: " << r.err;
@@ -76,7 +79,7 @@ TEST_F(CliPlan, OptionsReachTheDesign) {
 
 TEST_F(CliPlan, ManualPlanesAndPlanesFile) {
   const std::string planes = write("planes.txt", "# two manual planes\n0,0,1,0\n1 0 0 10  # x = 10\n\n");
-  const Result r = plan("--grid 0 --planes " + shell_quote(planes) + " --plane 0,1,0,5");
+  const Result r = plan("--grid 0 --planes-file " + shell_quote(planes) + " --plane 0,1,0,5");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(cli_support::slurp(design()));
   EXPECT_GE(j["pieces"].size(), 2u);
@@ -95,15 +98,17 @@ TEST_F(CliPlan, BadPlaneIsAUsageError) { expect_error(plan("--plane 1,2"), kUsag
 TEST_F(CliPlan, ZeroNormalIsAUsageError) { expect_error(plan("--plane 0,0,0,1"), kUsage, "normal"); }
 TEST_F(CliPlan, NoPlanesIsAUsageError) { expect_error(plan("--grid 0"), kUsage, "no planes"); }
 TEST_F(CliPlan, BadThicknessIsAUsageError) { expect_error(plan("--thickness -1"), kUsage, "thickness"); }
+TEST_F(CliPlan, ZeroSizeIsAUsageError) { expect_error(plan("--size 0"), kUsage, "positive"); }
+TEST_F(CliPlan, NegativeScaleIsAUsageError) { expect_error(run_scale("-1"), kUsage, "positive"); }
 TEST_F(CliPlan, UnknownClipModeIsAUsageError) { expect_error(plan("--clip magic"), kUsage, "clip"); }
 
 TEST_F(CliPlan, MissingPlanesFileIsUnreadable) {
-  expect_error(plan("--planes " + shell_quote((dir_ / "nope.txt").string())), kFileUnreadable, "nope.txt");
+  expect_error(plan("--planes-file " + shell_quote((dir_ / "nope.txt").string())), kFileUnreadable, "nope.txt");
 }
 
 TEST_F(CliPlan, BadLineInPlanesFileNamesTheLine) {
   const std::string planes = write("planes.txt", "0,0,1,0\n0,0,one,2\n");
-  const Result r = plan("--planes " + shell_quote(planes));
+  const Result r = plan("--planes-file " + shell_quote(planes));
   expect_error(r, kBadFormat, "planes.txt:2");
 }
 
