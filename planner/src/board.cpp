@@ -57,7 +57,18 @@ bool is_convex(const Ring& r) {  // counter-clockwise ring
 Region footprint(const Board& other, const PlaneFrame& host, double thickness_mm, double gap_mm) {
   const CrossingLine L = crossing_line(host, other.frame.plane());
   if (L.parallel) {
-    if (std::fabs(L.plane_gap_mm) >= thickness_mm + gap_mm - 1e-9) return {};
+    // (Nearly) parallel: they meet only where other's board comes within a thickness of host's
+    // plane; nearly parallel planes can do that far from where their offsets are measured, so
+    // the test uses other's vertices, and the footprint is all of other, projected (conservative).
+    const Plane hp = host.plane();
+    double lo = 1e300, hi = -1e300;
+    for (const auto& poly : other.material)
+      for (Vec2 v : poly.outer) {
+        const double d = hp.signed_distance(other.frame.to_3d(v));
+        lo = std::min(lo, d), hi = std::max(hi, d);
+      }
+    const double reach = thickness_mm + gap_mm - 1e-9;
+    if (lo >= reach || hi <= -reach) return {};
     std::vector<Ring> rings;
     for (const auto& poly : other.material) {
       Ring r;
@@ -71,15 +82,16 @@ Region footprint(const Board& other, const PlaneFrame& host, double thickness_mm
     }
     return offset(region_from_rings(rings), gap_mm);
   }
-  // The strip of other's plane inside host's slab: around the line host ∩ other, as seen in
-  // other's coordinates, half-width t/2/sin (plus the gap).
+  // The strip of other's plane whose board (with its own thickness) reaches into host's slab:
+  // around the line host ∩ other, as seen in other's coordinates. A mid-plane point at distance
+  // x from the line is x*sin from host's plane, and other's faces are t/2*|cos| nearer, so the
+  // half-width is (t/2)(1 + |cos|)/sin — the crossing half-width, by symmetry (plus the gap).
   const CrossingLine M = crossing_line(other.frame, host.plane());
   const double reach = region_radius(other.material, M.origin) + 1;
-  const Region in_slab =
-      intersection(other.material, strip_region(M.origin, M.dir, 0.5 * thickness_mm / L.sin_angle + gap_mm, -reach, reach));
+  const double hw = crossing_half_width(thickness_mm, L.sin_angle) + gap_mm;
+  const Region in_slab = intersection(other.material, strip_region(M.origin, M.dir, hw, -reach, reach));
   // Each connected part spans an interval along the line; in host's plane that interval, widened
   // to the crossing width, is where other's board meets host's board.
-  const double hw = crossing_half_width(thickness_mm, L.sin_angle) + gap_mm;
   std::vector<Region> rects;
   for (const auto& part : in_slab) {
     double lo = 1e300, hi = -1e300;

@@ -59,6 +59,8 @@ struct Case {
   std::string name;     // test name suffix
 };
 
+void PrintTo(const Case& c, std::ostream* os) { *os << c.mesh_name << " " << c.options; }
+
 class RealDesign : public ::testing::TestWithParam<Case> {};
 
 TEST_P(RealDesign, PlannerDesignIsConstructible) {
@@ -106,6 +108,11 @@ std::vector<Case> cases() {
   out.push_back({"camel.off", "--grid 3x5x2 --plane 1,1,0,0 --plane 0,1,1,10", "camel_oblique"});
   out.push_back({"cow.off", "--grid 6 --thickness 5 --clearance 0.2", "cow_thick"});
   out.push_back({"armadillo.off", "--grid 6 --clearance -0.1 --beam 1", "armadillo_pressfit"});
+  // Random oblique planes that once collided (footprints of oblique boards ignored the boards'
+  // own thickness); found by a random sweep of planner options against this check.
+  out.push_back({"cow.off", "--grid 0x3x3 --plane 5,7,7,22 --thickness 6", "cow_oblique_thick"});
+  out.push_back({"camel.off", "--grid 3x5x0 --plane -2,-1,-2,-18 --plane 0,-7,-6,-7", "camel_oblique2"});
+  out.push_back({"bunny00.off", "--grid 3x4x1 --plane 1,8,-6,-11 --plane 0,-7,9,26 --thickness 2", "bunny00_oblique"});
   return out;
 }
 

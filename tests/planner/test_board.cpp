@@ -279,6 +279,22 @@ TEST(BoardFootprint, SixtyDegreeBoardIsWider) {
   EXPECT_NEAR(0.5 * (lo.x + hi.x), 0.0, kGridEps);  // centred on the line x = 0
 }
 
+TEST(BoardFootprint, ObliqueBoardCountsItsOwnThickness) {
+  // Regression (found by random oblique planes against the independent check): at 60° the other
+  // board's faces reach t/2 * cos 60 nearer to the host's slab than its mid-plane, so its
+  // material as far as (t/2)(1 + cos)/sin = 2.598 mm from the line (in its own plane) meets the
+  // host board, not only t/2/sin = 1.732 mm. An hourglass board, 4 mm wide on the line and
+  // widening by 0.6 mm per mm away from it, spans y in +-(2 + 0.6 * 2.598) along the line.
+  Board other = make_board(2, {{kSqrt3 / 2, 0, 0.5}, 0}, {0, 0, 0}, {});
+  other.material = {PolygonWithHoles{{{-20, -30}, {20, -30}, {2, 0}, {20, 30}, {-20, 30}, {-2, 0}}, {}}};
+  // In other's (s,t), s = y runs along the line and t across it: the waist is on the line.
+  const Region fp = footprint(other, kHost, 3, 0);
+  auto [lo, hi] = bbox(fp);
+  const double reach = 2 + 0.6 * (1.5 * 1.5 / (kSqrt3 / 2));
+  EXPECT_NEAR(hi.y, reach, 1e-3);
+  EXPECT_NEAR(lo.y, -reach, 1e-3);
+}
+
 TEST(BoardFootprint, FarParallelBoardsNeverMeet) {
   const Board b = make_board(2, {{0, 0, 1}, 3}, {0, 0, 0}, rect_region(0, 0, 10, 10));
   EXPECT_TRUE(footprint(b, kHost, 3, 0).empty());  // slabs touch exactly: no overlap
