@@ -11,6 +11,7 @@
 #include <sstream>
 #include <string>
 #include <sys/wait.h>
+#include <random>
 #include <vector>
 #include <unistd.h>
 
@@ -57,6 +58,7 @@ struct Case {
   std::string mesh_name;
   std::string options;  // planner options besides --size and -o
   std::string name;     // test name suffix
+  bool random = false;  // random options: "nothing constructible" (exit 6) and one piece are fine
 };
 
 void PrintTo(const Case& c, std::ostream* os) { *os << c.mesh_name << " " << c.options; }
@@ -82,12 +84,17 @@ TEST_P(RealDesign, PlannerDesignIsConstructible) {
                     quote(design.string()) + " > " + quote(log.string()) + " 2>&1";
   int st = std::system(cmd.c_str());
   int code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  if (c.random && code == 6) {  // a legitimate answer for some random options; nothing to check
+    std::printf("%s %s: nothing constructible (exit 6)\n", mesh_name.c_str(), c.options.c_str());
+    fs::remove_all(dir);
+    return;
+  }
   ASSERT_EQ(code, 0) << cmd << "\n" << slurp(log);
   ASSERT_TRUE(fs::exists(design)) << "planner exited 0 but wrote no " << design;
 
   assembly_check::Result r = assembly_check::check_design_file(design.string(), mesh.string());
   EXPECT_TRUE(r.ok) << mesh_name << " " << c.options << "\n" << assembly_check::report(r, 60);
-  EXPECT_GT(r.pieces, 1u);
+  EXPECT_GT(r.pieces, c.random ? 0u : 1u);
   EXPECT_TRUE(r.mesh_checked) << assembly_check::report(r);
   std::printf("%s %s: %zu pieces, %zu pairs checked, %zu samples, %.3f s\n", mesh_name.c_str(), c.options.c_str(),
               r.pieces, r.collisions_checked, r.samples_tested, r.seconds);
@@ -115,6 +122,39 @@ std::vector<Case> cases() {
   out.push_back({"bunny00.off", "--grid 3x4x1 --plane 1,8,-6,-11 --plane 0,-7,9,26 --thickness 2", "bunny00_oblique"});
   return out;
 }
+
+/// A fixed-seed sweep of random planner options: grids per axis, oblique manual planes,
+/// thickness, clipping mode, gathering, clearance and beam. This is how the oblique-footprint
+/// bug was found; it keeps looking.
+std::vector<Case> random_cases() {
+  std::mt19937 rng(20261214);
+  auto pick = [&](int n) { return static_cast<int>(rng() % static_cast<unsigned>(n)); };
+  const char* meshes[] = {"elephant.off", "armadillo.off", "bunny00.off", "cow.off", "camel.off",
+                          "bull.off", "dino.off", "man.off", "triceratops.off", "cactus.off"};
+  std::vector<Case> out;
+  for (int i = 0; i < 12; ++i) {
+    const std::string mesh = meshes[pick(10)];
+    const int g[3] = {pick(6), pick(6), pick(6)}, manual = pick(3);
+    std::string o = "--grid " + std::to_string(g[0] + (g[0] + g[1] + g[2] + manual == 0)) + "x" +
+                    std::to_string(g[1]) + "x" + std::to_string(g[2]);
+    for (int k = manual; k > 0; --k) {
+      int n[3] = {pick(21) - 10, pick(21) - 10, pick(21) - 10};
+      if (!n[0] && !n[1] && !n[2]) n[0] = 1;
+      o += " --plane " + std::to_string(n[0]) + "," + std::to_string(n[1]) + "," + std::to_string(n[2]) + "," +
+           std::to_string(pick(61) - 30);
+    }
+    o += " --thickness " + std::to_string(2 + pick(5));
+    if (pick(3) == 0) o += " --clip half-space";
+    if (pick(4) == 0) o += " --gather 1.5";
+    if (pick(4) == 0) o += " --clearance 0.3";
+    if (pick(2) == 0) o += " --beam 1";
+    out.push_back({mesh, o, "random" + std::to_string(i) + "_" + fs::path(mesh).stem().string(), true});
+  }
+  return out;
+}
+
+INSTANTIATE_TEST_SUITE_P(RandomOptions, RealDesign, ::testing::ValuesIn(random_cases()),
+                         [](const ::testing::TestParamInfo<Case>& p) { return p.param.name; });
 
 INSTANTIATE_TEST_SUITE_P(Meshes, RealDesign, ::testing::ValuesIn(cases()),
                          [](const ::testing::TestParamInfo<Case>& p) { return p.param.name; });
