@@ -41,10 +41,31 @@ Joint plan_joint(const PlaneFrame& pf, const Region& p_material, const Board& q,
     j.reason = hi > lo ? "joint overlap shorter than the minimal connection" : "no slit can reach the joint";
     return j;
   }
-  const double m = 0.5 * (lo + hi);
   j.width_mm = 2 * crossing_half_width(jp.thickness_mm, lp.sin_angle) + jp.clearance_mm;
   if (j.width_mm <= 0) {
     j.reason = "slit width not positive (clearance too negative)";
+    return j;
+  }
+  // Where the slits meet: the middle of the overlap, or, where a board is too thin there for
+  // both walls of its slit, the nearest point (1 mm steps) that still leaves half the minimal
+  // connection to either side. Both boards need both walls of their slits (and their own
+  // material under the partner's notch) along half the connection, or the joint does not lock.
+  // The walls lie just outside the slits and the material under the notch before m, so the
+  // uncut boards tell.
+  const double keep = 0.5 * jp.min_connection_mm, wall = 0.5 * j.width_mm + 0.01;
+  const double mid = 0.5 * (lo + hi), room = std::max(0.0, 0.5 * (hi - lo) - keep);
+  double m = mid;
+  bool found = false;
+  for (int k = 0; k <= 2 * static_cast<int>(room) + 1 && !found; ++k) {
+    const double shift = (k % 2 ? 1 : -1) * std::ceil(0.5 * k);  // 0, +1, -1, +2, -2, ...
+    if (std::fabs(shift) > room + 1e-9) continue;
+    m = mid + shift;
+    j.side_p = {q.id, p0 + m * dp, -dp, keep, wall};
+    j.side_q = {0, lq.origin + (m - q_shift) * dq, dq, keep, wall};
+    found = sides_intact(p_material, {j.side_p}) && sides_intact(q.material, {j.side_q});
+  }
+  if (!found) {
+    j.reason = "a slit would lose a wall: a board is too thin at the joint";
     return j;
   }
   const double reach_p = region_radius(p_material, p0) + 1;
@@ -55,19 +76,9 @@ Joint plan_joint(const PlaneFrame& pf, const Region& p_material, const Board& q,
   j.slit_p = {q.id, p0 + pb * dp, p0 + m * dp, j.width_mm};
   j.slit_q = {0, lq.origin + (qa - q_shift) * dq, lq.origin + (m - q_shift) * dq, j.width_mm};
   j.meet3 = lp.origin3 + m * d3;
-  const double wall = 0.5 * j.width_mm + 0.01;
-  j.side_p = {q.id, p0 + m * dp, -dp, 0.5 * jp.min_connection_mm, wall};
-  j.side_q = {0, lq.origin + (m - q_shift) * dq, dq, 0.5 * jp.min_connection_mm, wall};
   j.p_origin = p0;
   j.p_dir = dp;
   j.lo = lo, j.m = m, j.hi = hi;
-  // Both boards need both walls of their slits (and their own material under the partner's
-  // notch) along half the connection, or the joint does not lock. The walls lie just outside
-  // the slits and the material under the notch before m, so the uncut boards tell.
-  if (!sides_intact(p_material, {j.side_p}) || !sides_intact(q.material, {j.side_q})) {
-    j.reason = "a slit would lose a wall: a board is too thin at the joint";
-    return j;
-  }
   j.ok = true;
   return j;
 }
