@@ -63,9 +63,26 @@ struct Settings {
   ClipMode mode;
 };
 
-std::uint64_t next_version() {
-  static std::atomic<std::uint64_t> counter{0};
-  return ++counter;
+/// A board's version: a hash of its plane and material (exact on Clipper's integer grid), so
+/// boards that came out the same in different models or searches share their cache entries.
+std::uint64_t version_of(const Board& b) {
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a
+  auto mix = [&](std::int64_t v) {
+    for (int i = 0; i < 8; ++i) {
+      h ^= static_cast<std::uint64_t>(v >> (8 * i)) & 0xffu;
+      h *= 1099511628211ull;
+    }
+  };
+  mix(b.plane_index);
+  mix(b.candidate);
+  for (const auto& poly : b.material) {
+    for (Vec2 v : poly.outer) mix(std::llround(v.x / kPolygonResolution_mm)), mix(std::llround(v.y / kPolygonResolution_mm));
+    for (const auto& hole : poly.holes) {
+      mix(-1);
+      for (Vec2 v : hole) mix(std::llround(v.x / kPolygonResolution_mm)), mix(std::llround(v.y / kPolygonResolution_mm));
+    }
+  }
+  return h;
 }
 
 using detail::parallel_for;
@@ -105,7 +122,7 @@ bool cut_partner(Board& b, const Joint& j, int new_id, double min_feature) {
   JointSide side = j.side_q;
   side.partner = new_id;
   b.joint_sides.push_back(side);
-  b.version = next_version();
+  b.version = version_of(b);
   return true;
 }
 
@@ -117,7 +134,7 @@ Board first_board(const Candidate& c, int id) {
   b.frame = c.frame;
   b.material = c.region;
   b.candidate_area_mm2 = c.area;
-  b.version = next_version();
+  b.version = version_of(b);
   // c of the first board: its centroid-ish point (the first vertex's neighbourhood is irrelevant:
   // no rule ever tests the first board's own c).
   b.pivot_point = c.frame.origin;
@@ -328,7 +345,7 @@ std::optional<Model> commit(const Model& m, const Insertion& ins, const Settings
     if (!cut_partner(*find_board(out, rid), jr, id, s.min_feature)) return std::nullopt;
   Board p = ins.piece;
   p.id = id;
-  p.version = next_version();
+  p.version = version_of(p);
   out.bsp.cut(ins.pivot_id, ins.joint.cut_q);
   for (const auto& [rid, jr] : ins.extra) out.bsp.cut(rid, jr.cut_q);
   out.bsp.insert(p);
@@ -347,14 +364,13 @@ struct SearchResult {
 /// found no pivot the first time can attach later), every pivot and both directions for each,
 /// the `beam` best intermediate models kept, children whose bound cannot beat `lower_bound`
 /// pruned.
-SearchResult search(const std::vector<Candidate>& cands, const std::vector<int>& order, int beam,
+SearchResult search(const std::vector<Candidate>& cands, const std::vector<int>& order, int beam, ShadowCache& shadow_cache,
                     double lower_bound, const Settings& s, const PlanOptions& o) {
   std::vector<int> seq = order;
   seq.insert(seq.end(), order.begin(), order.end());
   std::vector<std::size_t> last_pos(cands.size(), 0);
   for (std::size_t i = 0; i < seq.size(); ++i) last_pos[seq[i]] = i;
 
-  ShadowCache shadow_cache;
   Model empty;
   empty.used.assign(cands.size(), 0);
   std::vector<Model> models{empty};
@@ -558,8 +574,9 @@ PlanResult plan(const Mesh& mesh, const PlanOptions& o) {
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return cands[a].score > cands[b].score; });
   }
   double lower_bound = 0;
-  if (beam > 1) lower_bound = search(cands, order, 1, 0, s, o).best.area;  // depth-first bound
-  SearchResult sr = search(cands, order, beam, lower_bound, s, o);
+  ShadowCache shadow_cache;  // shared: the beam search meets many of the depth-first run's boards
+  if (beam > 1) lower_bound = search(cands, order, 1, shadow_cache, 0, s, o).best.area;  // depth-first bound
+  SearchResult sr = search(cands, order, beam, shadow_cache, lower_bound, s, o);
   result.timings.construction_s = seconds_since(t2);
 
   Design& d = result.design;
