@@ -135,8 +135,7 @@ Board first_board(const Candidate& c, int id) {
   b.material = c.region;
   b.candidate_area_mm2 = c.area;
   b.version = version_of(b);
-  // c of the first board: its centroid-ish point (the first vertex's neighbourhood is irrelevant:
-  // no rule ever tests the first board's own c).
+  // The first board slides onto nothing: no rule ever tests its own c.
   b.pivot_point = c.frame.origin;
   return b;
 }
