@@ -31,6 +31,7 @@ struct PlanArgs {
   double min_connection_mm = 0;
   int beam = 3;
   std::string clip = "exact";
+  bool no_refill = false;
   bool quiet = false;
 };
 
@@ -74,6 +75,8 @@ void add_plan_options(CLI::App& cmd, PlanArgs& a) {
       ->capture_default_str()->check(CLI::Range(1, 64));
   cmd.add_option("--clip", a.clip, "exact: remove only what the sliding path needs; half-space: the paper's rule")
       ->capture_default_str()->check(CLI::IsMember({"exact", "half-space"}));
+  cmd.add_flag("--no-refill", a.no_refill,
+               "Do not try what clipping removed from a piece as pieces of their own (§4.2)");
   cmd.add_flag("-q,--quiet", a.quiet, "Print only errors");
 }
 
@@ -100,6 +103,7 @@ int run_plan(PlanArgs& a) {
   o.min_connection_mm = a.min_connection_mm;
   o.beam = a.beam;
   o.clip = a.clip == "exact" ? ClipMode::exact : ClipMode::half_space;
+  o.refill = !a.no_refill;
 
   PlanResult r = plan(mesh, o);
   r.design.source.mesh = a.mesh;

@@ -364,14 +364,16 @@ struct SearchResult {
 /// the `beam` best intermediate models kept, children whose bound cannot beat `lower_bound`
 /// pruned.
 SearchResult search(const std::vector<Candidate>& cands, const std::vector<int>& order, int beam, ShadowCache& shadow_cache,
-                    double lower_bound, const Settings& s, const PlanOptions& o) {
-  std::vector<int> seq = order;
-  seq.insert(seq.end(), order.begin(), order.end());
+                    double lower_bound, const Settings& s, const PlanOptions& o, const Model* start = nullptr,
+                    int passes = 2) {
+  std::vector<int> seq;
+  for (int pass = 0; pass < passes; ++pass) seq.insert(seq.end(), order.begin(), order.end());
   std::vector<std::size_t> last_pos(cands.size(), 0);
   for (std::size_t i = 0; i < seq.size(); ++i) last_pos[seq[i]] = i;
 
   Model empty;
-  empty.used.assign(cands.size(), 0);
+  if (start) empty = *start;
+  empty.used.resize(cands.size(), 0);
   std::vector<Model> models{empty};
   SearchResult res;
   res.best = empty;
@@ -526,6 +528,7 @@ std::string options_summary(const PlanOptions& o) {
   s << " --thickness " << o.thickness_mm << " --clearance " << o.clearance_mm << " --beam " << o.beam
     << " --clip " << (o.clip == ClipMode::exact ? "exact" : "half-space");
   if (o.gather_mm > 0) s << " --gather " << o.gather_mm;
+  if (!o.refill) s << " --no-refill";
   return s.str();
 }
 
@@ -576,6 +579,33 @@ PlanResult plan(const Mesh& mesh, const PlanOptions& o) {
   ShadowCache shadow_cache;  // shared: the beam search meets many of the depth-first run's boards
   if (beam > 1) lower_bound = search(cands, order, 1, shadow_cache, 0, s, o).best.area;  // depth-first bound
   SearchResult sr = search(cands, order, beam, shadow_cache, lower_bound, s, o);
+  const std::size_t slice_candidates = cands.size();
+  if (o.refill) {
+    // §4.2: "we split p in parts and insert the parts separately". What a piece lost to clipping
+    // can still go in as pieces of their own, with their own pivots and directions: its
+    // leftover parts become candidates of a last, greedy pass (largest first).
+    std::vector<int> parts;
+    for (const Board& b : sr.best.boards) {
+      const Candidate base = cands[b.candidate];
+      for (const auto& poly : difference(base.region, b.material)) {
+        Candidate part = base;
+        part.region = {poly};
+        part.area = area(part.region);
+        // Not the strips the piece's own slits left (a partner sits there) nor other slivers.
+        if (part.area < 4 * s.min_area) continue;
+        if (offset(part.region, -0.5 * (std::max(s.t, s.min_feature) + std::max(0.0, s.jp.clearance_mm)) - 0.05).empty())
+          continue;
+        part.index = static_cast<int>(cands.size());
+        parts.push_back(part.index);
+        cands.push_back(std::move(part));
+      }
+    }
+    std::stable_sort(parts.begin(), parts.end(), [&](int a, int b) { return cands[a].area > cands[b].area; });
+    if (!parts.empty()) {
+      SearchResult filled = search(cands, parts, 1, shadow_cache, 0, s, o, &sr.best, 1);
+      if (filled.best.area > sr.best.area) sr.best = std::move(filled.best);
+    }
+  }
   result.timings.construction_s = seconds_since(t2);
 
   Design& d = result.design;
@@ -584,7 +614,7 @@ PlanResult plan(const Mesh& mesh, const PlanOptions& o) {
   d.min_connection_mm = s.jp.min_connection_mm;
   d.gather_mm = o.gather_mm;
   d.options_summary = options_summary(o);
-  for (const auto& c : cands) d.candidate_area_mm2 += c.area;
+  for (std::size_t i = 0; i < slice_candidates; ++i) d.candidate_area_mm2 += cands[i].area;
   int step = 0;
   for (const Board& b : sr.best.boards) {
     Piece p;
@@ -598,7 +628,7 @@ PlanResult plan(const Mesh& mesh, const PlanOptions& o) {
     p.slits = b.slits;
     p.plane_index = b.plane_index;
     p.area_mm2 = area(b.material);
-    p.candidate_area_mm2 = b.candidate_area_mm2;
+    p.candidate_area_mm2 = cands[b.candidate].area;
     d.inserted_area_mm2 += p.area_mm2;
     d.pieces.push_back(std::move(p));
   }

@@ -79,8 +79,18 @@ void check_design(const PlanResult& r, const PlanOptions& o, const BBox3& box) {
   EXPECT_EQ(d.min_connection_mm, o.min_connection_mm > 0 ? o.min_connection_mm : 2 * o.thickness_mm);
   EXPECT_FALSE(d.options_summary.empty());
   EXPECT_GT(r.planes, 0u);
-  EXPECT_GE(r.candidates, d.pieces.size());
   EXPECT_GT(d.inserted_area_mm2, 0);
+  // Pieces cut from one plane (a slice and the parts refilled from what clipping removed) never
+  // overlap, and together never exceed that plane's slices.
+  std::map<int, std::vector<const Piece*>> by_plane;
+  for (const Piece& p : d.pieces) by_plane[p.plane_index].push_back(&p);
+  for (const auto& [plane, pieces] : by_plane)
+    for (std::size_t i = 0; i < pieces.size(); ++i)
+      for (std::size_t k = i + 1; k < pieces.size(); ++k) {
+        const Region a{PolygonWithHoles{pieces[i]->outline, pieces[i]->holes}};
+        const Region b{PolygonWithHoles{pieces[k]->outline, pieces[k]->holes}};
+        EXPECT_LT(area(intersection(a, b)), 1e-3) << "pieces " << pieces[i]->id << " and " << pieces[k]->id;
+      }
   EXPECT_LE(d.inserted_area_mm2, d.candidate_area_mm2 + 1e-6);
   EXPECT_LE(r.inserted_area_percent(), 100.0 + 1e-9);
 
@@ -387,6 +397,19 @@ TEST(PlannerErrors, SinglePieceIsStillADesign) {
 
 // ------------------------------------------------------------------------------------------------
 // The elephant at 200 mm, --grid 4
+
+TEST(PlannerElephant, RefillAddsPartsAndArea) {
+  if (!elephant()) GTEST_SKIP() << "CRDBRD_TEST_DATA not set";
+  PlanOptions with = grid4(), without = grid4();
+  without.refill = false;
+  const PlanResult a = plan(*elephant(), with), b = plan(*elephant(), without);
+  check_design(a, with, elephant()->bounds());
+  // The refill pass starts from the search's best model, so it can only add pieces and area.
+  EXPECT_GE(a.design.inserted_area_mm2, b.design.inserted_area_mm2 - 1e-6);
+  EXPECT_GE(a.design.pieces.size(), b.design.pieces.size());
+  EXPECT_EQ(a.design.candidate_area_mm2, b.design.candidate_area_mm2);
+  EXPECT_NE(b.design.options_summary.find("--no-refill"), std::string::npos);
+}
 
 TEST(PlannerElephant, GridFourExactIsValid) {
   if (!elephant()) GTEST_SKIP() << "CRDBRD_TEST_DATA not set";

@@ -27,6 +27,9 @@ struct PlanOptions {
   double gather_mm = 0;             ///< §4.4 feature gathering distance, 0 = off
   int beam = 3;                     ///< §5: intermediate models kept per step
   ClipMode clip = ClipMode::exact;
+  /// After the search, try what each piece lost to clipping as pieces of their own (§4.2:
+  /// "we split p in parts and insert the parts separately"), greedily, largest first.
+  bool refill = true;
   /// Test hook for the Fig. 11 experiment: if non-empty, insert candidates in this order
   /// (indices into the candidate list) with beam 1 instead of sorting by score.
   std::vector<int> forced_order;
