@@ -2,7 +2,8 @@
 //   crdbrd_bench [--orders N] [--mesh FILE]...   (defaults: bunny00.off and armadillo.off, N = 100)
 // For each mesh (scaled to 200 mm): time per stage, pieces and inserted area for --grid 8 with
 // exact and half-space clipping, then the paper's Fig. 11 experiment: the median inserted area of
-// N random insertion orders against the scored order with beam 1 and beam 3.
+// N random insertion orders against the scored order with beam 1 and beam 3, without and with
+// the refill pass.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -64,25 +65,31 @@ int main(int argc, char** argv) {
       report("grid 8, half-space, beam 3", best_of(mesh, h, 1));
       PlanOptions b1 = o;
       b1.beam = 1;
-      const PlanResult r1 = plan(mesh, b1);
-      report("grid 8, exact, beam 1", r1);
-      const PlanResult r3 = plan(mesh, o);
-      // Fig. 11: random insertion orders, each constructed greedily (beam 1).
-      std::vector<double> areas;
-      std::mt19937 rng(12345);
-      std::vector<int> order(r1.candidates);
-      for (int k = 0; k < orders; ++k) {
-        for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-        std::shuffle(order.begin(), order.end(), rng);
-        PlanOptions ro = o;
-        ro.forced_order = order;
-        areas.push_back(plan(mesh, ro).inserted_area_percent());
+      report("grid 8, exact, beam 1", plan(mesh, b1));
+      // Fig. 11: random insertion orders (each constructed greedily, beam 1) against the scored
+      // order, first without the refill pass (the paper's setting: order alone), then with it.
+      for (bool refill : {false, true}) {
+        PlanOptions base = o;
+        base.refill = refill;
+        PlanOptions greedy = base;
+        greedy.beam = 1;
+        const PlanResult r1 = plan(mesh, greedy), r3 = plan(mesh, base);
+        std::vector<double> areas;
+        std::mt19937 rng(12345);
+        std::vector<int> order(r1.candidates);
+        for (int k = 0; k < orders; ++k) {
+          for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+          std::shuffle(order.begin(), order.end(), rng);
+          PlanOptions ro = base;
+          ro.forced_order = order;
+          areas.push_back(plan(mesh, ro).inserted_area_percent());
+        }
+        std::sort(areas.begin(), areas.end());
+        const double median = areas.empty() ? 0 : (areas[(areas.size() - 1) / 2] + areas[areas.size() / 2]) / 2;
+        std::printf("  Fig. 11 (%s): %d random orders median %.1f %% (min %.1f, max %.1f) | beam 1 %.1f %% | beam 3 %.1f %%\n",
+                    refill ? "with refill" : "no refill", orders, median, areas.empty() ? 0 : areas.front(),
+                    areas.empty() ? 0 : areas.back(), r1.inserted_area_percent(), r3.inserted_area_percent());
       }
-      std::sort(areas.begin(), areas.end());
-      const double median = areas.empty() ? 0 : (areas[(areas.size() - 1) / 2] + areas[areas.size() / 2]) / 2;
-      std::printf("  Fig. 11: inserted area, %d random orders median %.1f %% (min %.1f, max %.1f) | beam 1 %.1f %% | beam 3 %.1f %%\n",
-                  orders, median, areas.empty() ? 0 : areas.front(), areas.empty() ? 0 : areas.back(),
-                  r1.inserted_area_percent(), r3.inserted_area_percent());
     }
   } catch (const Error& e) {
     std::fprintf(stderr, "crdbrd_bench: %s\n", e.what());
