@@ -134,7 +134,7 @@ Region sweep_shadow(const Region& fp, Vec2 d, double reach_mm) {
       add_ring(outer);  // holes of an obstacle do not let a board through: fill them
     }
   }
-  return region_from_rings(rings);
+  return region_from_rings(rings, false);  // an obstacle, only ever subtracted
 }
 
 }  // namespace crdbrd

@@ -111,7 +111,6 @@ bool sides_intact(const Region& material, const std::vector<JointSide>& sides) {
   return true;
 }
 
-
 namespace {
 // The neighbourhood of a cut: its bounding box grown by `margin` on every side.
 Region window_around(const Region& cut, double margin) {
@@ -151,14 +150,13 @@ Region component_containing(const Region& material, Vec2 keep) {
 }
 
 Region clean_part(const Region& material, Vec2 keep, double min_feature_mm) {
-  auto pick = [&](const Region& reg) { return component_containing(reg, keep); };
-  Region comp = pick(material);
+  Region comp = component_containing(material, keep);
   if (comp.empty()) return {};
   const double r = 0.5 * min_feature_mm;
-  Region core = pick(offset(comp, -r));
+  Region core = component_containing(offset(comp, -r), keep);
   if (core.empty()) return {};
   Region grown = offset(core, r + 2 * kPolygonResolution_mm);
-  return pick(intersection(comp, grown));
+  return component_containing(intersection(comp, grown), keep);
 }
 
 }  // namespace crdbrd

@@ -133,7 +133,6 @@ Board first_board(const Candidate& c, int id) {
   b.plane_index = c.plane_index;
   b.frame = c.frame;
   b.material = c.region;
-  b.candidate_area_mm2 = c.area;
   b.version = version_of(b);
   // The first board slides onto nothing: no rule ever tests its own c.
   b.pivot_point = c.frame.origin;
@@ -325,7 +324,6 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
   p.pivot = q.id;
   p.direction = d2;
   p.pivot_point = j.meet3;
-  p.candidate_area_mm2 = cand.area;
   p.slits.push_back(j.slit_p);
   for (const auto& [rid, jr] : extra) p.slits.push_back(jr.slit_p);
   p.joint_sides = std::move(sides);
@@ -476,7 +474,7 @@ std::vector<Candidate> make_candidates(const Mesh& mesh, const std::vector<Sampl
     const PlaneFrame frame = make_frame(planes[i].plane, center);
     // Slices carry every mesh edge crossing; 0.02 mm is far below any cutter's kerf and removes
     // most of those vertices, which every later boolean pays for.
-    const Region region = unite(simplify(slice_mesh(mesh, frame, o.gather_mm), kSliceTolerance_mm), {});
+    const Region region = simplify(slice_mesh(mesh, frame, o.gather_mm), kSliceTolerance_mm);
     for (const auto& poly : region) {
       Candidate c;
       c.plane_index = static_cast<int>(i);

@@ -130,13 +130,11 @@ bool contains(const Region& region, Vec2 p) {
   return std::any_of(region.begin(), region.end(), [&](const auto& poly) { return contains(poly, p); });
 }
 
-Region region_from_rings(const std::vector<Ring>& rings) {
+Region region_from_rings(const std::vector<Ring>& rings, bool strictly_simple) {
   cl::Paths paths;
   for (const auto& r : rings)
     if (r.size() >= 3) paths.push_back(to_path(r));
-  // Not strictly simple: this unites thousands of rings for gathering and shadows, where that
-  // costs a lot; every piece passes through the other booleans afterwards.
-  return boolean(paths, {}, cl::ctUnion, cl::pftNonZero, false);
+  return boolean(paths, {}, cl::ctUnion, cl::pftNonZero, strictly_simple);
 }
 
 Region union_closed(const std::vector<Ring>& rings, double close_mm) {

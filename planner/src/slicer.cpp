@@ -144,7 +144,7 @@ std::vector<Ring> gathered_triangles(const Mesh& mesh, const PlaneFrame& frame, 
 
 Region slice_mesh(const Mesh& mesh, const PlaneFrame& frame, double gather_mm) {
   std::vector<Ring> rings = slice_loops(mesh, frame);
-  if (gather_mm <= 0) return unite(region_from_rings(rings), {});
+  if (gather_mm <= 0) return region_from_rings(rings);
   // The section and the surface near the plane, projected; hairline cracks between projected
   // triangles are closed.
   std::vector<Ring> all = gathered_triangles(mesh, frame, gather_mm);

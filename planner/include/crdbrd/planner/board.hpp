@@ -38,7 +38,6 @@ struct Board {
   std::vector<Slit> slits;
   std::vector<JointSide> joint_sides;  ///< its sides of its joints: later cuts must leave them
   std::uint64_t version = 0;      ///< changes whenever material does (keys the planner's caches)
-  double candidate_area_mm2 = 0;
 };
 
 /// The line where plane `other` crosses the plane of `host`, in host's (s,t) coordinates.

@@ -30,8 +30,6 @@ struct Joint {
   double lo = 0, m = 0, hi = 0;  ///< the overlap [lo, hi] and the slits' meeting point, as tau
 };
 
-
-
 /// Plans the joint of P (moving along d3, a unit 3D vector along the crossing line) with Q.
 /// `p_material` is P's current material (P's frame). Fails (ok = false, reason set) when the
 /// overlap is shorter than min_connection, or a slit would cross a contour more than once.

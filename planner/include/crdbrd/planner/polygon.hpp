@@ -30,8 +30,10 @@ bool contains(const PolygonWithHoles& polygon, Vec2 p);  ///< boundary counts as
 bool contains(const Region& region, Vec2 p);
 
 /// Builds regions from closed rings with the non-zero rule (orientation gives inside/outside);
-/// each connected component with its holes becomes one PolygonWithHoles.
-Region region_from_rings(const std::vector<Ring>& rings);
+/// each connected component with its holes becomes one PolygonWithHoles. strictly_simple = false
+/// skips Clipper's strict-simplicity pass (rings may touch at vertices): cheaper for
+/// intermediate regions that go through another boolean anyway.
+Region region_from_rings(const std::vector<Ring>& rings, bool strictly_simple = true);
 
 /// Union of many rings (non-zero rule, e.g. thousands of projected triangles); cracks and gaps
 /// narrower than 2 * close_mm are closed (a morphological closing).
