@@ -29,6 +29,7 @@ if(NOT EXISTS "${CRDBRD_TEST_DATA}/elephant.off")
 endif()
 
 add_subdirectory(planner)
+add_subdirectory(layout)
 add_subdirectory(cli)
 if(CRDBRD_BUILD_TESTS)
   enable_testing()

@@ -7,6 +7,8 @@ find_package(nlohmann_json 3.11 REQUIRED)  # nlohmann-json3-dev
 find_package(CLI11 2.1 REQUIRED)           # libcli11-dev
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(POLYCLIPPING REQUIRED IMPORTED_TARGET polyclipping)  # libpolyclipping-dev (Clipper 6.4)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)               # libcairo2-dev (PDF, PNG)
+pkg_check_modules(DXFLIB REQUIRED IMPORTED_TARGET dxflib)             # libdxflib-dev
 if(CRDBRD_BUILD_TESTS)
   find_package(GTest REQUIRED)             # libgtest-dev
 endif()

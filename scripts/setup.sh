@@ -12,8 +12,13 @@ PACKAGES=(
   nlohmann-json3-dev                   # JSON (design files)
   libcli11-dev                         # command-line parsing
   libpolyclipping-dev                  # Clipper 6.4: exact integer 2D booleans and offsets
+  libcairo2-dev                        # layout: PDF previews, PNG thumbnails
+  libdxflib-dev                        # layout: DXF cut files
+  hershey-fonts-data                   # single-stroke label font (compiled in)
   libgtest-dev libgmock-dev            # tests
+  librsvg2-bin python3-ezdxf poppler-utils  # tests read the SVG, DXF and PDF back with real readers
   libbenchmark-dev                     # bench target
+  libnest2d-dev libnlopt-cxx-dev       # bench: libnest2d, the nester we compare against
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

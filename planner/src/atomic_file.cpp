@@ -1,4 +1,4 @@
-#include "atomic_file.hpp"
+#include "crdbrd/planner/atomic_file.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -11,7 +11,7 @@
 
 #include "crdbrd/planner/error.hpp"
 
-namespace crdbrd::detail {
+namespace crdbrd {
 
 void write_file_atomically(const std::string& path, const std::string& contents) {
   namespace fs = std::filesystem;
@@ -48,4 +48,4 @@ void write_file_atomically(const std::string& path, const std::string& contents)
   }
 }
 
-}  // namespace crdbrd::detail
+}  // namespace crdbrd

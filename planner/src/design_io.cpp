@@ -3,7 +3,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "atomic_file.hpp"
+#include "crdbrd/planner/atomic_file.hpp"
 #include "crdbrd/planner/design.hpp"
 #include "crdbrd/planner/error.hpp"
 
@@ -100,7 +100,7 @@ std::string design_to_json(const Design& d) {
 }
 
 void write_design(const Design& design, const std::string& path) {
-  detail::write_file_atomically(path, design_to_json(design));
+  write_file_atomically(path, design_to_json(design));
 }
 
 Design design_from_json(const std::string& text, const std::string& name) {

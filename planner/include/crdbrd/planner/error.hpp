@@ -17,6 +17,7 @@ enum class ExitCode : int {
   plan_failed = 6,    ///< nothing constructible could be made from the input
   write_failed = 7,   ///< an output file could not be written
   bad_design = 8,     ///< a design file is malformed
+  layout_failed = 9,  ///< the parts cannot be laid out (a part larger than the sheet)
 };
 
 /// An error a user can act on: the message says the file, the problem and the fix.

@@ -1,0 +1,56 @@
+#pragma once
+/// \file tile.hpp
+/// A tile is one part as it will be cut: the piece's material contour with its slits and holes,
+/// kerf-compensated, with the labels to score on it. Tile coordinates are the piece's (s,t)
+/// plane coordinates, millimetres.
+#include <string>
+#include <vector>
+
+#include "crdbrd/layout/path.hpp"
+#include "crdbrd/planner/design.hpp"
+#include "crdbrd/planner/polygon.hpp"
+
+namespace crdbrd::layout {
+
+struct TileOptions {
+  /// Kerf compensation: the width of the cut, mm. Outer contours grow by kerf/2, holes and slits
+  /// shrink by kerf/2, so the finished part has the design's size. 0 = off (the machine compensates).
+  double kerf_mm = 0;
+  /// Slit mouth flare: a chamfer of this size on both corners of every slit mouth. 0 = off.
+  double flare_mm = 0;
+  bool labels = true;
+  double label_height_mm = 6;      ///< largest capital height of a tile's id label
+  double min_label_height_mm = 2;  ///< labels are shrunk down to this, then left out
+};
+
+/// A text label placed on a tile.
+struct Label {
+  std::string text;
+  Vec2 position{};          ///< centre of the text box, tile mm
+  double angle_deg = 0;     ///< baseline direction, counter-clockwise from +s
+  double cap_height_mm = 0;
+  std::vector<Polyline> strokes;  ///< in tile coordinates
+};
+
+struct Tile {
+  int piece_id = 0;  ///< the design's piece id; fit-test parts use ids <= 0
+  int step = 0;      ///< assembly step (0 for fit-test parts)
+  std::string name;  ///< "piece 12", "fit-test A", "calibration bar 100 mm"
+  /// What is cut, kerf included: outer ring = the cut-outer path, holes = cut-inner paths.
+  PolygonWithHoles cut;
+  /// The finished part (design size, flares applied, no kerf): what the parts' area counts.
+  PolygonWithHoles material;
+  std::vector<Label> labels;
+  int labels_left_out = 0;  ///< labels that found no room inside the material
+  double area_mm2() const;  ///< of `material`
+};
+
+/// One tile per piece, in the design's step order. Throws Error(bad_design) when a piece's
+/// outline is unusable (degenerate after kerf).
+std::vector<Tile> make_tiles(const Design& design, const TileOptions& options);
+
+/// The fit-test parts for `--fit-test`: a slit coupon pair cut with the design's slit width
+/// (thickness + clearance, right-angle joint) and a 100 mm calibration bar. Ids 0, -1, -2.
+std::vector<Tile> fit_test_tiles(const Design& design, const TileOptions& options);
+
+}  // namespace crdbrd::layout
