@@ -7,6 +7,9 @@
 #include <filesystem>
 #include <iostream>
 
+#include "crdbrd/layout/job.hpp"
+#include "crdbrd/layout/layout.hpp"
+#include "crdbrd/layout/sheet.hpp"
 #include "crdbrd/planner/design.hpp"
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/mesh.hpp"
@@ -54,10 +57,12 @@ CLI::Validator number_above_zero(bool zero_allowed) {
 CLI::Validator positive() { return number_above_zero(false); }
 CLI::Validator non_negative() { return number_above_zero(true); }
 
-void add_plan_options(CLI::App& cmd, PlanArgs& a) {
+/// Plan options; `make` shares them but has its own -o (the job folder).
+void add_plan_options(CLI::App& cmd, PlanArgs& a, bool design_output) {
   cmd.add_option("mesh", a.mesh, "Closed triangle mesh: OFF, STL (ASCII/binary), OBJ or PLY")
       ->default_str(CRDBRD_DEFAULT_MESH);
-  cmd.add_option("-o,--output", a.output, "Design file to write (JSON, written atomically)")->capture_default_str();
+  if (design_output)
+    cmd.add_option("-o,--output", a.output, "Design file to write (JSON, written atomically)")->capture_default_str();
   auto* size = cmd.add_option("--size", a.size_mm, "Scale so the largest bounding-box side is MM millimetres")
                    ->capture_default_str()->check(positive());
   cmd.add_option("--scale", a.scale, "Multiply the mesh coordinates by F instead of --size (file units -> mm)")
@@ -80,7 +85,8 @@ void add_plan_options(CLI::App& cmd, PlanArgs& a) {
   cmd.add_flag("-q,--quiet", a.quiet, "Print only errors");
 }
 
-int run_plan(PlanArgs& a) {
+/// Plans the mesh; writes the design file when `design_path` is not empty.
+Design plan_design(PlanArgs& a, const std::string& design_path) {
   if (a.mesh.empty()) {
     a.mesh = CRDBRD_DEFAULT_MESH;
     if (!a.quiet) std::cout << "no mesh given: planning the bundled default " << a.mesh << "\n";
@@ -109,7 +115,7 @@ int run_plan(PlanArgs& a) {
   r.design.source.mesh = a.mesh;
   r.design.source.triangles = mesh.triangles.size();
   r.design.source.transform = report.transform;
-  write_design(r.design, a.output);
+  if (!design_path.empty()) write_design(r.design, design_path);
   if (r.design.pieces.size() == 1)
     std::cerr << "crdbrd: warning: only one piece: no other slice could join it (try more planes, a smaller "
                  "--min-connection or a larger --size)\n";
@@ -123,8 +129,106 @@ int run_plan(PlanArgs& a) {
                 r.design.candidate_area_mm2, r.inserted_area_percent());
     std::printf("time        sampling %.3f s, slicing %.3f s, construction %.3f s, total %.3f s\n",
                 r.timings.sampling_s, r.timings.slicing_s, r.timings.construction_s, r.timings.total_s);
-    std::printf("design      %s\n", a.output.c_str());
+    if (!design_path.empty()) std::printf("design      %s\n", design_path.c_str());
   }
+  return std::move(r.design);
+}
+
+int run_plan(PlanArgs& a) {
+  plan_design(a, a.output);
+  return 0;
+}
+
+struct LayoutArgs {
+  std::string design;
+  std::string output = "job";
+  std::string sheet = "600x400";
+  double margin_mm = 5;
+  double spacing_mm = 2;
+  std::string rotations = "4";
+  bool grain_lock = false;
+  bool no_holes = false;
+  double kerf_mm = 0;
+  double flare_mm = 0;
+  bool no_labels = false;
+  double label_height_mm = 6;
+  bool fit_test = false;
+  double nest_time_s = 5;
+  unsigned seed = 1;
+};
+
+void add_layout_options(CLI::App& cmd, LayoutArgs& a) {
+  std::string presets;
+  for (const auto& p : layout::sheet_presets()) presets += (presets.empty() ? "" : ", ") + p.name;
+  cmd.add_option("-o,--output", a.output, "Job folder to write (created if missing)")->capture_default_str();
+  cmd.add_option("--sheet", a.sheet, "Sheet size WxH in mm (or WxHin), or a preset: " + presets)
+      ->capture_default_str();
+  cmd.add_option("--margin", a.margin_mm, "Distance of every part from the sheet's edge, mm")
+      ->capture_default_str()->check(non_negative());
+  cmd.add_option("--spacing", a.spacing_mm, "Distance between parts, mm")->capture_default_str()->check(non_negative());
+  cmd.add_option("--rotations", a.rotations,
+                 "Part rotations: N steps over 360 degrees, a list of degrees (0,90), or free (every 10 degrees)")
+      ->capture_default_str();
+  cmd.add_flag("--grain-lock", a.grain_lock, "Keep the sheet's grain direction: rotate parts by 0 or 180 degrees only");
+  cmd.add_flag("--no-holes", a.no_holes, "Do not nest small parts inside the holes of larger ones");
+  cmd.add_option("--kerf", a.kerf_mm, "Kerf compensation, mm: contours grow and slits shrink by kerf/2 (off by default)")
+      ->capture_default_str()->check(non_negative());
+  cmd.add_option("--flare", a.flare_mm, "Chamfer of this size, mm, at slit mouths so boards slide in easily")
+      ->capture_default_str()->check(non_negative());
+  cmd.add_flag("--no-labels", a.no_labels, "Do not score part ids, assembly steps and slit partners");
+  cmd.add_option("--label-height", a.label_height_mm, "Largest label capital height, mm")
+      ->capture_default_str()->check(positive());
+  cmd.add_flag("--fit-test", a.fit_test, "Add a slit fit-test coupon and a 100 mm calibration bar to the first sheet");
+  cmd.add_option("--nest-time", a.nest_time_s, "Time for the nesting search, seconds")
+      ->capture_default_str()->check(positive());
+  cmd.add_option("--seed", a.seed, "Seed of the nesting search")->capture_default_str();
+}
+
+layout::LayoutOptions layout_options(const LayoutArgs& a) {
+  layout::LayoutOptions o;
+  o.sheet = layout::parse_sheet_size(a.sheet);
+  o.margin_mm = a.margin_mm;
+  o.spacing_mm = a.spacing_mm;
+  o.rotations_deg = layout::parse_rotations(a.rotations, a.grain_lock);
+  o.nest_in_holes = !a.no_holes;
+  o.tile.kerf_mm = a.kerf_mm;
+  o.tile.flare_mm = a.flare_mm;
+  o.tile.labels = !a.no_labels;
+  o.tile.label_height_mm = a.label_height_mm;
+  o.tile.min_label_height_mm = std::min(o.tile.min_label_height_mm, a.label_height_mm);
+  o.fit_test = a.fit_test;
+  o.time_limit_s = a.nest_time_s;
+  o.seed = a.seed;
+  return o;
+}
+
+void lay_out(const Design& design, const layout::LayoutOptions& options, const std::string& dir, bool quiet) {
+  const layout::Layout lay = layout::make_layout(design, options);
+  layout::write_job(lay, design, dir);
+  const layout::LayoutSummary s = layout::summarize(lay);
+  if (s.labels_left_out > 0)
+    std::cerr << "crdbrd: warning: " << s.labels_left_out
+              << " label(s) found no room inside their part and were left out (try a smaller --label-height)\n";
+  if (quiet) return;
+  std::printf("sheets      %d of %s (%.0f x %.0f mm), %d parts, utilization %.1f %%\n", s.sheets,
+              options.sheet.name.c_str(), options.sheet.width_mm, options.sheet.height_mm, s.parts,
+              s.utilization_percent);
+  std::printf("paths       cut %.2f m, score %.2f m\n", s.cut_length_mm / 1000, s.score_length_mm / 1000);
+  std::printf("nesting     %.2f s, %ld layouts tried\n", lay.nest_seconds, lay.nest_evaluations);
+  std::printf("job         %s/ (layout.json, sheet-N.svg/.dxf/.png, preview.pdf, summary.json)\n", dir.c_str());
+}
+
+int run_layout(const LayoutArgs& a, bool quiet) {
+  const layout::LayoutOptions options = layout_options(a);  // option errors before any work
+  const Design design = read_design(a.design);
+  lay_out(design, options, a.output, quiet);
+  return 0;
+}
+
+int run_make(PlanArgs& p, const LayoutArgs& a) {
+  const layout::LayoutOptions options = layout_options(a);
+  const Design design = plan_design(p, "");
+  lay_out(design, options, a.output, p.quiet);
   return 0;
 }
 
@@ -136,7 +240,20 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   PlanArgs plan_args;
   CLI::App* plan_cmd = app.add_subcommand("plan", "Plan a constructible slice set from a mesh and write the design file");
-  add_plan_options(*plan_cmd, plan_args);
+  add_plan_options(*plan_cmd, plan_args, true);
+
+  LayoutArgs layout_args;
+  bool layout_quiet = false;
+  CLI::App* layout_cmd = app.add_subcommand("layout", "Lay a design out on sheets and write the job folder");
+  layout_cmd->add_option("design", layout_args.design, "Design file written by crdbrd plan")->required();
+  add_layout_options(*layout_cmd, layout_args);
+  layout_cmd->add_flag("-q,--quiet", layout_quiet, "Print only errors");
+
+  PlanArgs make_plan_args;
+  LayoutArgs make_layout_args;
+  CLI::App* make_cmd = app.add_subcommand("make", "Plan a mesh and lay it out in one go: the job folder");
+  add_plan_options(*make_cmd, make_plan_args, false);
+  add_layout_options(*make_cmd, make_layout_args);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -145,6 +262,8 @@ int main(int argc, char** argv) {
   }
   try {
     if (*plan_cmd) return run_plan(plan_args);
+    if (*layout_cmd) return run_layout(layout_args, layout_quiet);
+    if (*make_cmd) return run_make(make_plan_args, make_layout_args);
   } catch (const Error& e) {
     std::cerr << "crdbrd: error: " << e.what() << "\n";
     return e.exit_code();

@@ -13,17 +13,27 @@
 
 namespace crdbrd::layout {
 
-/// SVG: width/height in mm with a matching viewBox (1 user unit = 1 mm), one <g> per operation
-/// (id = operation name), hairline strokes (0.1 mm, non-scaling).
+/// SVG: width/height in mm with a matching viewBox (1 user unit = 1 mm), y flipped so the
+/// sheet's bottom-left corner is the picture's; one <g id="score|cut-inner|cut-outer"> per
+/// operation (always all three, in that order), fill none, stroke-width 0.1 (mm, user units; no
+/// vector-effect, so it stays 0.1 mm in LightBurn/Inkscape); closed paths as <path d="M..Z">,
+/// open ones as <polyline>. Numbers to 0.001 mm, locale-independent.
+/// Throws std::out_of_range for a sheet index outside the layout.
 std::string sheet_svg(const Layout& layout, int sheet);
-/// DXF (AutoCAD 2000 text), $INSUNITS = 4 (mm), one layer per operation ("score",
-/// "cut-inner", "cut-outer"), closed contours as closed LWPOLYLINEs.
+/// DXF (AutoCAD 2000 / AC1015, ASCII, written by dxflib), $INSUNITS = 4 (mm), $MEASUREMENT = 1;
+/// one layer per operation ("score" ACI 5, "cut-inner" ACI 1, "cut-outer" ACI 7), entities
+/// BYLAYER; every path of 2 or more points as one LWPOLYLINE, closed flag as the path's.
 std::string sheet_dxf(const Layout& layout, int sheet);
-/// PNG thumbnail, the sheet's longer side `longest_side_px` pixels.
+/// PNG thumbnail, the sheet's longer side `longest_side_px` pixels: white background, sheet
+/// border, parts filled light (closed cut paths, even-odd), strokes in the operation colours.
 std::string sheet_png(const Layout& layout, int sheet, int longest_side_px = 800);
-/// PDF: one page per sheet at 1:1 (page size = sheet size) with a 100 mm scale bar, then one
-/// assembly step per page: the model so far drawn in 3D (boards shaded by depth), the new piece
-/// highlighted, an arrow for its sliding direction, its id and its pivot's id.
+/// PDF: a summary page (A4 landscape: job, pieces, sheets, the finished model), then one page per
+/// sheet at 1:1 (page size = sheet size) with a 100 mm scale bar (shorter on sheets under
+/// 120 mm) and a caption, then one assembly step per page (A4 landscape): the model so far in
+/// 3D (boards shaded by their normal and by depth), the new piece highlighted with a dashed
+/// outline where it starts and an arrow along its sliding direction, "piece N slides onto
+/// piece M", and the sheet it is on. Pages = 1 + sheets + pieces.
+/// Throws Error(write_failed) when Cairo fails.
 std::string preview_pdf(const Layout& layout, const Design& design);
 
 }  // namespace crdbrd::layout

@@ -46,11 +46,19 @@ struct Tile {
 };
 
 /// One tile per piece, in the design's step order. Throws Error(bad_design) when a piece's
-/// outline is unusable (degenerate after kerf).
+/// outline is unusable (fewer than 3 vertices, non-finite, no area, more than one connected part)
+/// or when the kerf is as wide as one of its slits; Error(usage) for a negative kerf or flare.
+/// Labels (options.labels): a large id ("12") with "step 3" centred under it near the part's most
+/// spacious interior point, and the partner's id next to each slit, smaller (0.6x); each label's
+/// strokes keep max(1 mm, 0.15 x cap height) from every edge and slit; what does not fit even at
+/// min_label_height_mm is left out and counted in Tile::labels_left_out.
 std::vector<Tile> make_tiles(const Design& design, const TileOptions& options);
 
 /// The fit-test parts for `--fit-test`: a slit coupon pair cut with the design's slit width
 /// (thickness + clearance, right-angle joint) and a 100 mm calibration bar. Ids 0, -1, -2.
+/// Coupons are 40 x 25 mm, each with one slit to half their height (A from the top edge, B from
+/// the bottom), labelled with the width ("3.00 mm"); the bar is 100 x 10 mm, labelled "100 mm".
+/// Flares and kerf as for the pieces. Throws Error(bad_design) if thickness + clearance <= 0.
 std::vector<Tile> fit_test_tiles(const Design& design, const TileOptions& options);
 
 }  // namespace crdbrd::layout

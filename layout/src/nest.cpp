@@ -1,0 +1,742 @@
+/// \file nest.cpp
+/// The nester: concave parts with holes onto sheets or a strip, without overlap.
+///
+/// Method. Everything runs on Clipper's 64-bit integer grid, where booleans are exact:
+///  - Each part, in each allowed rotation, is grown by spacing/2 (holes shrink by as much) and, if
+///    it has many vertices, simplified conservatively (grown a little more, then Douglas–Peucker
+///    within that extra growth, so the nesting shape always contains the part). It is then cut
+///    into convex pieces (ear clipping + Hertel–Mehlhorn; holes are cut open first).
+///  - The no-fit polygon NFP(A, B) = A ⊕ (−B) is the union of the convex sums of the pieces: exact,
+///    with its real holes and concavities, so a part can slide into a slit, a concavity or a hole
+///    of another. NFPs depend only on (shape, rotation, shape, rotation), never on positions, and
+///    are cached (computed lazily, once, thread-safely).
+///  - Placing a part: feasible reference positions = inner-fit rectangle of the usable sheet minus
+///    the union of the NFPs of the parts already on it (one Clipper difference); the part goes to
+///    the bottom-left-most feasible vertex (least x of its left edge, then least y), over its
+///    allowed rotations. Sheets are filled first-fit: the first sheet where the part fits.
+///  - A search over the order and the rotations of the parts (late-acceptance hill climbing over
+///    swap / insert / rotate moves; each step evaluates a fixed-size batch of candidate layouts in
+///    parallel and keeps the best), starting from the better of a few greedy orders (area, length
+///    descending). A candidate re-places only from its first changed position on.
+/// Why not libnest2d: it overlaps concave parts (it nests convex hulls or gets NFPs of concave
+/// shapes wrong), which would cut slits through neighbouring tiles; here every NFP is exact.
+///
+/// Degenerate fits (a part that fills a gap exactly) would leave a feasible region of zero area,
+/// which Clipper drops; so the nesting shapes are shrunk by kEps grid units and the inner-fit
+/// rectangle grown by as much: parts may overlap or cross the margin by at most a few 1e-4 mm.
+///
+/// Determinism: the search draws its moves from a generator seeded by (seed, step, candidate), a
+/// batch has a fixed size whatever the thread count and ties go to the lowest index, so the result
+/// depends only on the seed and max_evaluations (unless time_limit_s stops the search first).
+#include "crdbrd/layout/nest.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <numbers>
+#include <numeric>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "crdbrd/planner/error.hpp"
+#include "nest_geometry.hpp"
+
+namespace crdbrd::layout {
+
+namespace {
+
+namespace CL = ClipperLib;
+using namespace nestgeo;
+
+constexpr cInt kEps = 2;            // grid units of tolerance for exact fits (see the top)
+constexpr int kBatch = 4;        // candidates per search step (fixed: determinism)
+constexpr int kHistory = 12;     // late-acceptance history length
+constexpr int kStall = 40;
+constexpr long kKick = 300;      // steps without a new best before a restart from the best, shaken       // strip: steps without success before the target step halves
+constexpr double kSimplifyRel = 4e-4;  // simplification tolerance / part size
+constexpr std::size_t kSimplifyAbove = 24;  // vertices; fewer: exact shape
+
+using Clock = std::chrono::steady_clock;
+
+Vec2 rotate(Vec2 p, double deg) {
+  double d = std::fmod(deg, 360.0);
+  if (d < 0) d += 360;
+  if (d == 0) return p;
+  if (d == 90) return {-p.y, p.x};
+  if (d == 180) return {-p.x, -p.y};
+  if (d == 270) return {p.y, -p.x};
+  const double a = deg * std::numbers::pi / 180.0;
+  const double c = std::cos(a), s = std::sin(a);
+  return {c * p.x - s * p.y, s * p.x + c * p.y};
+}
+
+/// One part type in one rotation, in grid units, with its reference point at the origin.
+struct Orient {
+  double deg = 0;
+  Box box;                   // the true (rotated) part
+  double maxx_mm = 0;        // true rotated extent to the right of the reference, mm
+  std::vector<Path> pieces;  // convex pieces of the nesting shape
+};
+
+struct Nfp {
+  Paths paths;
+  Box box;
+};
+
+struct Placed {
+  int item = 0, orient = 0, sheet = 0;  // sheet -1: deferred (did not fit the target length)
+  cInt x = 0, y = 0;
+};
+
+struct Score {
+  int sheets = 0;
+  double a = 0, b = 0;
+  friend bool operator<(const Score& l, const Score& r) {
+    if (l.sheets != r.sheets) return l.sheets < r.sheets;
+    if (l.a != r.a) return l.a < r.a;
+    return l.b < r.b;
+  }
+  friend bool operator<=(const Score& l, const Score& r) { return !(r < l); }
+};
+
+struct Genome {
+  std::vector<int> order;  // items in placement order
+  std::vector<int> rot;    // per item: index into its rotations, or -1 = best of all
+};
+
+struct Layout {
+  Genome genome;
+  std::vector<Placed> placed;    // in placement order, one per item (sheet -1: deferred)
+  std::vector<Placed> deferred;  // strip: the parts that did not fit the target length, placed after
+  cInt target = 0;               // strip: the length the layout was decoded for
+  Score score;
+  bool valid = false;
+};
+
+class Nester {
+ public:
+  Nester(const std::vector<NestItem>& items, bool strip, double width_mm, double height_mm,
+         const NestOptions& options)
+      : items_(items), strip_(strip), options_(options) {
+    prepare(width_mm, height_mm);
+  }
+
+  Layout run(long& evaluations);
+  double scale() const { return scale_; }
+  const Orient& orient(int o) const { return orients_[o]; }
+  Vec2 center(int item) const { return centers_[item]; }
+
+ private:
+  void prepare(double width_mm, double height_mm);
+  const Nfp& nfp(int fixed, int moving);
+  bool best_position(int o, const std::vector<const Placed*>& on_sheet, cInt xmax, IntPoint& pos,
+                     cInt* lower);
+  bool decode(Layout& out, const Layout* base, std::size_t from, const Clock::time_point* deadline);
+  bool fits_length(const Orient& o, cInt xmax) const {
+    return xmax - margin_ - (o.box.maxx - o.box.minx) >= -1;
+  }
+  Genome mutate(const Genome& g, std::mt19937_64& rng, std::size_t& first) const;
+  bool fits_empty(const Orient& o) const;
+
+  const std::vector<NestItem>& items_;
+  bool strip_;
+  NestOptions options_;
+  double scale_ = 1e4;
+  cInt W_ = 0, H_ = 0, margin_ = 0;
+  std::vector<Orient> orients_;
+  std::vector<std::vector<int>> item_orients_;
+  std::vector<int> item_type_;
+  std::vector<double> item_area_;  // grid units squared, true shape
+  std::vector<Vec2> centers_;      // mm: internal frame = item frame shifted by -center
+  double usable_area_ = 0;
+  std::unique_ptr<std::once_flag[]> nfp_flags_;
+  std::vector<Nfp> nfp_cache_;
+};
+
+Path to_path(const Ring& ring, Vec2 shift, double deg, double scale) {
+  Path p;
+  p.reserve(ring.size());
+  for (Vec2 v : ring) {
+    const Vec2 r = rotate(v - shift, deg);
+    p.push_back({cInt(std::llround(r.x * scale)), cInt(std::llround(r.y * scale))});
+  }
+  return p;
+}
+
+std::string mm(double v) {
+  std::ostringstream s;
+  s.precision(1);
+  s << std::fixed << v;
+  return s.str();
+}
+
+void Nester::prepare(double width_mm, double height_mm) {
+  const std::size_t n = items_.size();
+  // Grid scale: keep every coordinate well inside Clipper's fast 62-bit range (|v| < 1e9).
+  double extent = std::max(width_mm, height_mm);
+  double row = 0;
+  centers_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Ring& r = items_[i].shape.outer;
+    if (r.size() < 3 || std::abs(signed_area(r)) <= 0)
+      throw Error(ExitCode::layout_failed,
+                  "nesting: part " + std::to_string(i) +
+                      " has no area (fewer than 3 points or a degenerate outline); drop it or fix "
+                      "the design");
+    double x0 = r[0].x, x1 = r[0].x, y0 = r[0].y, y1 = r[0].y;
+    for (Vec2 v : r) x0 = std::min(x0, v.x), x1 = std::max(x1, v.x), y0 = std::min(y0, v.y), y1 = std::max(y1, v.y);
+    centers_[i] = {(x0 + x1) / 2, (y0 + y1) / 2};
+    row += std::hypot(x1 - x0, y1 - y0) + options_.spacing_mm + 1;
+  }
+  if (strip_) extent = std::max(extent, row + 2 * options_.margin_mm);
+  scale_ = std::min(1e4, 2e8 / std::max(extent, 1.0));
+  margin_ = cInt(std::llround(options_.margin_mm * scale_));
+  H_ = cInt(std::llround(height_mm * scale_));
+  W_ = strip_ ? cInt(std::llround((row + 2 * options_.margin_mm) * scale_))
+              : cInt(std::llround(width_mm * scale_));
+  usable_area_ = double(W_ - 2 * margin_) * double(H_ - 2 * margin_);
+
+  // Part types: identical shapes with identical rotations share orients (and so NFPs).
+  std::vector<int> type_of(n, -1);
+  std::vector<int> type_first;
+  auto same = [&](std::size_t a, std::size_t b) {
+    const NestItem &A = items_[a], &B = items_[b];
+    if (A.rotations_deg != B.rotations_deg || A.shape.outer != B.shape.outer) return false;
+    if (options_.use_holes && A.shape.holes != B.shape.holes) return false;
+    return true;
+  };
+  item_orients_.resize(n);
+  item_area_.resize(n);
+  const double half_gap = options_.spacing_mm / 2 * scale_ - double(kEps);
+  for (std::size_t i = 0; i < n; ++i) {
+    item_area_[i] = area(items_[i].shape) * scale_ * scale_;
+    for (std::size_t t = 0; t < type_first.size(); ++t)
+      if (same(type_first[t], i)) {
+        type_of[i] = int(t);
+        item_orients_[i] = item_orients_[type_first[t]];
+        break;
+      }
+    if (type_of[i] >= 0) continue;
+    type_of[i] = int(type_first.size());
+    type_first.push_back(int(i));
+    std::vector<double> rots = items_[i].rotations_deg;
+    if (rots.empty()) rots = {0};
+    for (double deg : rots) {
+      Orient o;
+      o.deg = deg;
+      Paths region;
+      Path outer = to_path(items_[i].shape.outer, centers_[i], deg, scale_);
+      if (CL::Area(outer) < 0) std::reverse(outer.begin(), outer.end());
+      region.push_back(outer);
+      o.box = bounds(outer);
+      o.maxx_mm = -1e300;
+      for (Vec2 v : items_[i].shape.outer) o.maxx_mm = std::max(o.maxx_mm, rotate(v - centers_[i], deg).x);
+      if (options_.use_holes) {
+        for (const Ring& h : items_[i].shape.holes) {
+          Path hp = to_path(h, centers_[i], deg, scale_);
+          if (hp.size() < 3) continue;
+          if (CL::Area(hp) > 0) std::reverse(hp.begin(), hp.end());
+          region.push_back(hp);
+        }
+      }
+      std::size_t vertices = 0;
+      for (const Path& p : region) vertices += p.size();
+      const double size = double(std::max(o.box.maxx - o.box.minx, o.box.maxy - o.box.miny));
+      const double tol = vertices > kSimplifyAbove ? kSimplifyRel * size : 0;
+      const Paths shape = grow_and_simplify(region, half_gap + tol, tol);
+      o.pieces = convex_pieces(shape);
+      item_orients_[i].push_back(int(orients_.size()));
+      orients_.push_back(std::move(o));
+    }
+  }
+
+  item_type_ = type_of;
+  // Every part must fit an empty sheet in some rotation.
+  for (std::size_t i = 0; i < n; ++i) {
+    bool ok = false;
+    for (int o : item_orients_[i]) ok = ok || fits_empty(orients_[o]);
+    if (ok) continue;
+    const Orient& o = orients_[item_orients_[i][0]];
+    const double w = double(o.box.maxx - o.box.minx) / scale_, h = double(o.box.maxy - o.box.miny) / scale_;
+    std::string rots;
+    for (int k : item_orients_[i]) rots += (rots.empty() ? "" : ", ") + mm(orients_[k].deg);
+    const std::string usable =
+        strip_ ? "a strip " + mm(height_mm - 2 * options_.margin_mm) + " mm high"
+               : mm(width_mm - 2 * options_.margin_mm) + " x " + mm(height_mm - 2 * options_.margin_mm) + " mm";
+    throw Error(ExitCode::layout_failed,
+                "nesting: part " + std::to_string(i) + " (" + mm(w) + " x " + mm(h) +
+                    " mm) does not fit the usable area of " + usable + " (sheet " +
+                    (strip_ ? "height " + mm(height_mm) : mm(width_mm) + " x " + mm(height_mm)) +
+                    " mm, margin " + mm(options_.margin_mm) + " mm) in any allowed rotation (" +
+                    rots + " deg): use larger sheets, a smaller margin, or scale the model down");
+  }
+
+  const std::size_t O = orients_.size();
+  nfp_flags_ = std::make_unique<std::once_flag[]>(O * O);
+  nfp_cache_.resize(O * O);
+}
+
+bool Nester::fits_empty(const Orient& o) const {
+  const bool fx = (W_ - 2 * margin_) - (o.box.maxx - o.box.minx) >= -1;
+  const bool fy = (H_ - 2 * margin_) - (o.box.maxy - o.box.miny) >= -1;
+  return fx && fy;
+}
+
+const Nfp& Nester::nfp(int fixed, int moving) {
+  const std::size_t k = std::size_t(fixed) * orients_.size() + std::size_t(moving);
+  std::call_once(nfp_flags_[k], [&] {
+    Nfp& n = nfp_cache_[k];
+    n.paths = no_fit_polygon(orients_[fixed].pieces, orients_[moving].pieces);
+    n.box = bounds(n.paths);
+  });
+  return nfp_cache_[k];
+}
+
+// The bottom-left-most feasible reference position of orient o among the parts on a sheet.
+// The bottom-left-most feasible reference position of orient o among the parts on a sheet.
+// `lower` (may be null): no feasible position lies left of it (the feasible set only shrinks as
+// parts are added, so a decode passes back what it learnt); updated on return.
+bool Nester::best_position(int o, const std::vector<const Placed*>& on_sheet, cInt xmax,
+                           IntPoint& pos, cInt* lower) {
+  const Orient& ori = orients_[o];
+  if (!fits_empty(ori) || !fits_length(ori, xmax)) return false;
+  // True inner-fit rectangle [x0, x1] x [y0, y1] (may be empty by rounding: x1 = x0 - 1).
+  const cInt x0 = margin_ - ori.box.minx, x1 = std::max(x0, xmax - margin_ - ori.box.maxx);
+  const cInt y0 = margin_ - ori.box.miny, y1 = std::max(y0, H_ - margin_ - ori.box.maxy);
+  if (on_sheet.empty()) {
+    pos = {x0, y0};
+    return true;
+  }
+  struct Near {
+    const Nfp* nfp;
+    cInt dx, dy;
+  };
+  std::vector<Near> near;
+  near.reserve(on_sheet.size());
+  for (const Placed* p : on_sheet) {
+    const Nfp& n = nfp(p->orient, o);
+    if (n.box.maxx + p->x <= x0 - kEps || n.box.minx + p->x >= x1 + kEps ||
+        n.box.maxy + p->y <= y0 - kEps || n.box.miny + p->y >= y1 + kEps)
+      continue;
+    near.push_back({&n, p->x, p->y});
+  }
+  // Scan windows of x from the left: the first window with a feasible point holds the answer.
+  // Each difference only takes the NFPs that reach into its window (far cheaper on long strips).
+  const cInt step = std::max<cInt>(2 * (ori.box.maxx - ori.box.minx), 64 * kEps);
+  cInt a = lower ? std::clamp(*lower, x0, x1) : x0;
+  bool found = false;
+  Paths clip, feasible;
+  for (;;) {
+    const cInt b = std::min(x1, a + step);
+    const Box win{a - kEps, y0 - kEps, b + kEps, y1 + kEps};
+    clip.clear();
+    for (const Near& q : near) {
+      const Nfp& n = *q.nfp;
+      if (n.box.maxx + q.dx <= win.minx || n.box.minx + q.dx >= win.maxx ||
+          n.box.maxy + q.dy <= win.miny || n.box.miny + q.dy >= win.maxy)
+        continue;
+      for (const Path& path : n.paths) {
+        Path t(path.size());
+        for (std::size_t i = 0; i < path.size(); ++i) t[i] = {path[i].X + q.dx, path[i].Y + q.dy};
+        clip.push_back(std::move(t));
+      }
+    }
+    if (clip.empty()) {
+      pos = {win.minx, win.miny};
+      found = true;
+    } else {
+      CL::Clipper c;
+      c.AddPath(Path{{win.minx, win.miny}, {win.maxx, win.miny}, {win.maxx, win.maxy}, {win.minx, win.maxy}},
+                CL::ptSubject, true);
+      c.AddPaths(clip, CL::ptClip, true);
+      feasible.clear();
+      c.Execute(CL::ctDifference, feasible, CL::pftNonZero, CL::pftNonZero);
+      for (const Path& path : feasible)
+        for (const IntPoint& v : path)
+          if (!found || v.X < pos.X || (v.X == pos.X && v.Y < pos.Y)) pos = v, found = true;
+    }
+    if (found || b >= x1) break;
+    a = b;
+  }
+  if (lower) *lower = found ? pos.X - kEps : x1;
+  if (!found) return false;
+  pos.X = std::clamp(pos.X, x0, x1);
+  pos.Y = std::clamp(pos.Y, y0, y1);
+  return true;
+}
+
+bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
+                    const Clock::time_point* deadline) {
+  const std::size_t n = items_.size();
+  out.placed.clear();
+  out.deferred.clear();
+  out.valid = false;
+  if (base) {
+    out.placed.assign(base->placed.begin(), base->placed.begin() + long(from));
+    // The prefix decodes alike, but identical parts may have swapped: take the genome's ids.
+    for (std::size_t k = 0; k < from; ++k) out.placed[k].item = out.genome.order[k];
+  } else {
+    from = 0;
+  }
+  const cInt xmax = strip_ && out.target > 0 ? out.target : W_;
+  std::vector<std::vector<const Placed*>> sheets;
+  std::vector<double> used;
+  out.placed.reserve(n);
+  out.deferred.reserve(n);
+  for (const Placed& p : out.placed) {
+    if (p.sheet < 0) continue;
+    if (p.sheet >= int(sheets.size())) sheets.resize(p.sheet + 1), used.resize(p.sheet + 1, 0);
+    sheets[p.sheet].push_back(&p);
+    used[p.sheet] += item_area_[p.item];
+  }
+  if (sheets.empty()) sheets.emplace_back(), used.push_back(0);
+  static const std::vector<const Placed*> kEmpty;
+  // Per sheet and orient: no feasible position left of this x (see best_position).
+  std::vector<std::vector<cInt>> lower;
+  // Places `item` on the first sheet where it fits; false if none (strip: within xmax).
+  auto place = [&](int item, cInt bound, Placed& best) {
+    std::vector<int> choices;
+    if (out.genome.rot[item] < 0) choices = item_orients_[item];
+    else choices = {item_orients_[item][out.genome.rot[item]]};
+    bool found = false;
+    std::pair<cInt, cInt> best_key;
+    for (int pass = 0; pass < 2 && !found; ++pass) {
+      if (pass == 1) {  // the chosen rotation cannot fit at all (another one can): try all
+        bool any = false;
+        for (int o : choices) any = any || (fits_empty(orients_[o]) && fits_length(orients_[o], bound));
+        if (any || choices.size() == item_orients_[item].size()) break;
+        choices = item_orients_[item];
+      }
+      for (std::size_t s = 0; s <= sheets.size() && !found; ++s) {
+        if (strip_ && s > 0) break;
+        if (s < sheets.size() && !strip_ && used[s] + item_area_[item] > usable_area_ * 1.0001) continue;
+        const auto& on = s < sheets.size() ? sheets[s] : kEmpty;
+        if (lower.size() <= s) lower.resize(s + 1, std::vector<cInt>(orients_.size(), -(cInt(1) << 60)));
+        for (int o : choices) {
+          IntPoint pos;
+          if (!best_position(o, on, bound, pos, &lower[s][std::size_t(o)])) continue;
+          static const int crit = getenv("NC") ? atoi(getenv("NC")) : 0;  // TUNE
+          const std::pair<cInt, cInt> key = crit == 0 ? std::pair<cInt, cInt>{pos.X + orients_[o].box.minx, pos.Y + orients_[o].box.miny}
+            : crit == 1 ? std::pair<cInt, cInt>{pos.X + orients_[o].box.maxx, pos.Y + orients_[o].box.miny}
+            : std::pair<cInt, cInt>{2 * pos.X + orients_[o].box.maxx + orients_[o].box.minx, pos.Y + orients_[o].box.miny};
+          if (!found || key < best_key) {
+            best_key = key;
+            best = {item, o, int(s), pos.X, pos.Y};
+            found = true;
+          }
+        }
+      }
+    }
+    return found;
+  };
+  auto commit = [&](const Placed& p) {
+    if (p.sheet >= int(sheets.size())) sheets.emplace_back(), used.push_back(0);
+    sheets[p.sheet].push_back(&p);
+    used[p.sheet] += item_area_[p.item];
+  };
+  for (std::size_t k = from; k < n; ++k) {
+    if (deadline && Clock::now() > *deadline) return false;
+    const int item = out.genome.order[k];
+    Placed best;
+    if (place(item, xmax, best)) {
+      out.placed.push_back(best);
+      commit(out.placed.back());
+    } else {
+      if (!strip_) return false;  // cannot happen: prepare() checked every part fits a sheet
+      Placed d;
+      d.item = item;
+      d.sheet = -1;
+      out.placed.push_back(d);
+    }
+  }
+  // Strip: what did not fit the target length goes into the unbounded strip, in order.
+  for (const Placed& p : out.placed) {
+    if (p.sheet >= 0) continue;
+    if (deadline && Clock::now() > *deadline) return false;
+    Placed best;
+    if (!place(p.item, W_, best)) return false;
+    out.deferred.push_back(best);
+    commit(out.deferred.back());
+  }
+  // Score.
+  Score sc;
+  if (strip_) {
+    sc.sheets = 1;
+    for (const auto* list : {&out.placed, &out.deferred})
+      for (const Placed& p : *list) {
+        if (p.sheet < 0) {
+          sc.a += item_area_[p.item];
+          continue;
+        }
+        sc.b = std::max(sc.b, double(p.x + orients_[p.orient].box.maxx));
+      }
+  } else {
+    sc.sheets = int(sheets.size());
+    for (const Placed& p : out.placed) {
+      const double right = double(p.x + orients_[p.orient].box.maxx);
+      if (p.sheet == sc.sheets - 1) sc.a += item_area_[p.item];
+      sc.b += double(p.sheet) * double(W_) + right;
+    }
+  }
+  out.score = sc;
+  out.valid = true;
+  return true;
+}
+
+std::uint64_t mix(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+Genome Nester::mutate(const Genome& g, std::mt19937_64& rng, std::size_t& first) const {
+  Genome m = g;
+  const std::size_t n = m.order.size();
+  first = n;
+  auto uni = [&](std::size_t k) { return std::size_t(rng() % k); };
+  // Two items decode alike when they have the same type and the same rotation gene.
+  auto same = [&](const Genome& x, std::size_t i, const Genome& y, std::size_t j) {
+    const int a = x.order[i], b = y.order[j];
+    return item_type_[a] == item_type_[b] && x.rot[a] == y.rot[b];
+  };
+  for (int attempt = 0; attempt < 20 && first == n; ++attempt) {
+  m = g;
+  const int moves = 1 + (uni(4) == 0 ? 1 : 0);
+  for (int mv = 0; mv < moves; ++mv) {
+    const std::size_t kind = uni(10);
+    const std::size_t i = uni(n);
+    if (kind < 3) {  // rotation of one part
+      const int item = m.order[i];
+      const int R = int(item_orients_[item].size());
+      if (R > 1) {
+        int r = int(uni(std::size_t(R) + 1)) - 1;  // -1 .. R-1
+        if (r == m.rot[item]) r = r + 1 >= R ? -1 : r + 1;
+        m.rot[item] = r;
+        first = std::min(first, i);
+        continue;
+      }
+    }
+    if (n < 2) continue;
+    std::size_t j;
+    if (uni(2) == 0) {  // nearby
+      const std::size_t d = 1 + uni(std::min<std::size_t>(4, n - 1));
+      j = i + d < n ? i + d : (i >= d ? i - d : (i + 1) % n);
+    } else {
+      j = uni(n);
+      if (j == i) j = (i + 1) % n;
+    }
+    if (kind < 7) std::swap(m.order[i], m.order[j]);
+    else {  // move the part at i to position j
+      const int v = m.order[i];
+      m.order.erase(m.order.begin() + long(i));
+      m.order.insert(m.order.begin() + long(j), v);
+    }
+  }
+  // The first position that decodes differently (a swap of two identical parts changes nothing).
+  first = 0;
+  while (first < n && same(g, first, m, first)) ++first;
+  }
+  return m;
+}
+
+Layout Nester::run(long& evaluations) {
+  const auto start = Clock::now();
+  const Clock::time_point deadline =
+      start + std::chrono::microseconds(long(std::max(0.0, options_.time_limit_s) * 1e6));
+  const std::size_t n = items_.size();
+  const long max_eval = std::max(1L, options_.max_evaluations);
+  int threads = options_.threads > 0 ? options_.threads : int(std::thread::hardware_concurrency());
+  threads = std::max(1, threads);
+
+  auto parallel = [&](int count, auto&& f) {
+    const int t = std::min(threads, count);
+    std::atomic<int> next{0};
+    auto work = [&] {
+      for (int c = next++; c < count; c = next++) f(c);
+    };
+    std::vector<std::thread> pool;
+    for (int k = 1; k < t; ++k) pool.emplace_back(work);
+    work();
+    for (auto& th : pool) th.join();
+  };
+
+  // Initial orders: decreasing area, decreasing length, decreasing height (bounding boxes).
+  auto by = [&](auto key) {
+    Genome g;
+    g.order.resize(n);
+    std::iota(g.order.begin(), g.order.end(), 0);
+    g.rot.assign(n, -1);
+    std::stable_sort(g.order.begin(), g.order.end(), [&](int a, int b) { return key(a) > key(b); });
+    return g;
+  };
+  auto dims = [&](int i) {
+    const Box& b = orients_[item_orients_[i][0]].box;
+    return std::pair<double, double>{double(b.maxx - b.minx), double(b.maxy - b.miny)};
+  };
+  std::vector<Genome> starts{
+      by([&](int i) { return item_area_[i]; }),
+      by([&](int i) { return std::max(dims(i).first, dims(i).second); }),
+      by([&](int i) { return dims(i).second; }),
+      by([&](int i) { return dims(i).first; }),
+  };
+  const int ns = int(std::min<long>(long(starts.size()), max_eval));
+  std::vector<Layout> first(ns);
+  parallel(ns, [&](int c) {
+    first[c].genome = starts[c];
+    decode(first[c], nullptr, 0, nullptr);
+  });
+  evaluations = ns;
+  int bi = 0;
+  for (int c = 1; c < ns; ++c)
+    if (first[c].score < first[bi].score) bi = c;
+  Layout current = first[bi];
+  Layout best = current;
+
+  // Strip: search for a layout that fits a target length a little shorter than the best so far
+  // (score: area that does not fit, then length); on success the target shrinks again, after a
+  // long stall it moves back halfway. Sheets: the score is (sheets, area on the last sheet, ...).
+  double shrink = 0.01;
+  int stall = 0;
+  long since_best = 0;
+  auto set_target = [&](cInt target) {
+    current.target = target;
+    Layout again = current;
+    decode(again, nullptr, 0, nullptr);
+    ++evaluations;
+    current = std::move(again);
+  };
+  auto best_length = [&] { return cInt(best.score.b); };
+  if (strip_ && evaluations < max_eval) set_target(cInt(double(best_length()) * (1 - shrink)));
+
+  std::vector<Score> history(kHistory, current.score);
+  std::vector<Layout> cand(kBatch);
+  std::vector<std::size_t> from(kBatch);
+  for (long step = 0; evaluations < max_eval && n > 1; ++step) {
+    if (Clock::now() > deadline) break;
+    const int K = int(std::min<long>(kBatch, max_eval - evaluations));
+    for (int c = 0; c < K; ++c) {
+      std::mt19937_64 rng(mix(mix(options_.seed) ^ mix(std::uint64_t(step) * kBatch + std::uint64_t(c))));
+      cand[c].genome = mutate(current.genome, rng, from[c]);
+      cand[c].target = current.target;
+    }
+    parallel(K, [&](int c) {
+      if (!decode(cand[c], &current, from[c], &deadline)) cand[c].valid = false;
+    });
+    int pick = -1;
+    for (int c = 0; c < K; ++c) {
+      if (!cand[c].valid) continue;
+      if (pick < 0 || cand[c].score < cand[pick].score) pick = c;
+    }
+    bool complete = true;
+    for (int c = 0; c < K; ++c) complete = complete && cand[c].valid;
+    if (!complete) break;  // the time limit stopped this step
+    evaluations += K;
+    Score& h = history[std::size_t(step) % kHistory];
+    if (cand[pick].score <= current.score || cand[pick].score < h) std::swap(current, cand[pick]);
+    if (current.score < h) h = current.score;
+    if (++since_best > kKick && evaluations < max_eval) {
+      // Stuck: restart from the best layout shaken by a few random moves.
+      std::mt19937_64 rng(mix(mix(options_.seed + 1) ^ mix(std::uint64_t(step))));
+      Genome g = best.genome;
+      std::size_t unused = 0;
+      for (std::size_t k = 0; k < 2 + n / 8; ++k) g = mutate(g, rng, unused);
+      current.genome = g;
+      current.target = strip_ ? cInt(double(best_length()) * (1 - shrink)) : 0;
+      decode(current, nullptr, 0, nullptr);
+      ++evaluations;
+      std::fill(history.begin(), history.end(), current.score);
+      since_best = 0;
+      continue;
+    }
+    if (!strip_) {
+      if (current.score < best.score) best = current, since_best = 0;
+      continue;
+    }
+    const bool fits = current.score.a == 0;
+    if (fits && current.score.b < best.score.b) {
+      best = current;
+      best.score.a = 0;
+      stall = 0;
+      since_best = 0;
+    } else if (++stall > kStall) {
+      shrink = std::max(shrink / 2, 0.001);
+      stall = 0;
+    } else {
+      continue;
+    }
+    if (evaluations >= max_eval) break;
+    set_target(cInt(double(best_length()) * (1 - shrink)));
+    std::fill(history.begin(), history.end(), current.score);
+  }
+  return best;
+}
+
+std::vector<Placed> all_placed(const Layout& layout) {
+  std::vector<Placed> out;
+  for (const Placed& p : layout.placed)
+    if (p.sheet >= 0) out.push_back(p);
+  out.insert(out.end(), layout.deferred.begin(), layout.deferred.end());
+  return out;
+}
+
+std::vector<NestPlacement> to_placements(const Nester& nester, const Layout& layout) {
+  std::vector<NestPlacement> out;
+  for (const Placed& p : all_placed(layout)) {
+    const Orient& o = nester.orient(p.orient);
+    // Internal frame: item frame shifted by -center, so t = t_internal - R(center).
+    const Vec2 t = Vec2{double(p.x), double(p.y)} / nester.scale() - rotate(nester.center(p.item), o.deg);
+    out.push_back({p.item, p.sheet, Placement2{o.deg, t}});
+  }
+  std::sort(out.begin(), out.end(), [](const NestPlacement& a, const NestPlacement& b) { return a.item < b.item; });
+  return out;
+}
+
+}  // namespace
+
+PolygonWithHoles placed(const PolygonWithHoles& shape, const Placement2& placement) {
+  PolygonWithHoles out;
+  out.outer.reserve(shape.outer.size());
+  for (Vec2 v : shape.outer) out.outer.push_back(placement.apply(v));
+  for (const Ring& h : shape.holes) {
+    Ring r;
+    r.reserve(h.size());
+    for (Vec2 v : h) r.push_back(placement.apply(v));
+    out.holes.push_back(std::move(r));
+  }
+  return out;
+}
+
+SheetNestResult nest_sheets(const std::vector<NestItem>& items, double sheet_width_mm,
+                            double sheet_height_mm, const NestOptions& options) {
+  SheetNestResult result;
+  if (items.empty()) return result;
+  Nester nester(items, false, sheet_width_mm, sheet_height_mm, options);
+  const Layout best = nester.run(result.evaluations);
+  result.placements = to_placements(nester, best);
+  result.sheet_count = best.score.sheets;
+  return result;
+}
+
+StripNestResult nest_strip(const std::vector<NestItem>& items, double strip_height_mm,
+                           const NestOptions& options) {
+  StripNestResult result;
+  if (items.empty()) return result;
+  Nester nester(items, true, 0, strip_height_mm, options);
+  const Layout best = nester.run(result.evaluations);
+  result.placements = to_placements(nester, best);
+  double len = 0;
+  for (const Placed& p : all_placed(best)) {
+    const Orient& o = nester.orient(p.orient);
+    len = std::max(len, double(p.x) / nester.scale() + o.maxx_mm);
+  }
+  result.length_mm = len + options.margin_mm;
+  return result;
+}
+
+}  // namespace crdbrd::layout
