@@ -2,28 +2,40 @@
 /// The nester: concave parts with holes onto sheets or a strip, without overlap.
 ///
 /// Method. Everything runs on Clipper's 64-bit integer grid, where booleans are exact:
-///  - Each part, in each allowed rotation, is grown by spacing/2 (holes shrink by as much) and, if
-///    it has many vertices, simplified conservatively (grown a little more, then Douglas–Peucker
-///    within that extra growth, so the nesting shape always contains the part). It is then cut
-///    into convex pieces (ear clipping + Hertel–Mehlhorn; holes are cut open first).
+///  - Each part, in each allowed rotation, is grown by spacing/2 (holes shrink by as much). Only
+///    ever on the safe side (the nesting shape always contains the part plus spacing/2), it is
+///    then simplified: slits and concavities too narrow for any part are filled (a mitred
+///    closing, with a spacing only), and outlines with many vertices are grown a little more and
+///    Douglas–Peucker-simplified within that growth (coarser while the part needs more than
+///    kMaxPieces convex pieces). It is then cut into convex pieces (ear clipping +
+///    Hertel–Mehlhorn; holes are cut open first).
 ///  - The no-fit polygon NFP(A, B) = A ⊕ (−B) is the union of the convex sums of the pieces: exact,
-///    with its real holes and concavities, so a part can slide into a slit, a concavity or a hole
+///    with its real holes and concavities, so a part can slide into a notch, a concavity or a hole
 ///    of another. NFPs depend only on (shape, rotation, shape, rotation), never on positions, and
-///    are cached (computed lazily, once, thread-safely).
+///    are cached (lazily, once, thread-safely); quarter-turn rotations of a part are exact integer
+///    rotations, so NFP(R A, R B) = R NFP(A, B) is computed once per relative rotation.
 ///  - Placing a part: feasible reference positions = inner-fit rectangle of the usable sheet minus
-///    the union of the NFPs of the parts already on it (one Clipper difference); the part goes to
-///    the bottom-left-most feasible vertex (least x of its left edge, then least y), over its
-///    allowed rotations. Sheets are filled first-fit: the first sheet where the part fits.
-///  - A search over the order and the rotations of the parts (late-acceptance hill climbing over
-///    swap / insert / rotate moves; each step evaluates a fixed-size batch of candidate layouts in
-///    parallel and keeps the best), starting from the better of a few greedy orders (area, length
-///    descending). A candidate re-places only from its first changed position on.
+///    the union of the NFPs of the parts already there (Clipper differences over x windows from
+///    the left, each with only the NFPs that reach into it, starting where the previous part of
+///    that shape found nothing: feasible sets only shrink). The part goes to the bottom-left-most
+///    feasible vertex (least x of its left edge, then least y) over its allowed rotations. Sheets
+///    are filled first-fit: the first sheet where the part fits.
+///  - A search over the order and the rotations of the parts: late-acceptance hill climbing over
+///    swap / insert / rotate moves (moves between identical parts are skipped); each step
+///    evaluates a fixed-size batch of candidates in parallel and keeps the best; after a long
+///    stall it restarts from the best, shaken. It starts from the best of a few greedy orders
+///    (area, extent descending); a candidate re-places only from its first changed position on.
+///    Sheets: the score is (sheet count, area on the last sheet, ...). Strip: the search looks for
+///    a layout that fits a target length 1% (later less) shorter than the best so far, scoring
+///    the area that does not fit (placed after the rest), which guides it much better than the
+///    length alone.
 /// Why not libnest2d: it overlaps concave parts (it nests convex hulls or gets NFPs of concave
 /// shapes wrong), which would cut slits through neighbouring tiles; here every NFP is exact.
 ///
 /// Degenerate fits (a part that fills a gap exactly) would leave a feasible region of zero area,
 /// which Clipper drops; so the nesting shapes are shrunk by kEps grid units and the inner-fit
-/// rectangle grown by as much: parts may overlap or cross the margin by at most a few 1e-4 mm.
+/// rectangle grown by as much (positions are then clamped back into the true inner-fit
+/// rectangle): two parts may overlap by at most ~2 kEps grid units (4e-4 mm on sheets).
 ///
 /// Determinism: the search draws its moves from a generator seeded by (seed, step, candidate), a
 /// batch has a fixed size whatever the thread count and ties go to the lowest index, so the result
@@ -60,6 +72,7 @@ constexpr int kStall = 40;
 constexpr long kKick = 300;      // steps without a new best before a restart from the best, shaken       // strip: steps without success before the target step halves
 constexpr double kSimplifyRel = 4e-4;  // simplification tolerance / part size
 constexpr std::size_t kSimplifyAbove = 24;  // vertices; fewer: exact shape
+constexpr std::size_t kMaxPieces = 20;      // convex pieces per part before it is coarsened
 
 using Clock = std::chrono::steady_clock;
 
@@ -81,7 +94,31 @@ struct Orient {
   Box box;                   // the true (rotated) part
   double maxx_mm = 0;        // true rotated extent to the right of the reference, mm
   std::vector<Path> pieces;  // convex pieces of the nesting shape
+  int canon = -1;            // the orient of the same type these pieces are an exact quarter-turn
+  int quarter = 0;           // rotation of: pieces = R(90 deg * quarter) canon.pieces; -1: not so
+  int type = 0;
 };
+
+IntPoint quarter_turn(IntPoint p, int q) {
+  switch (q & 3) {
+    case 1: return {-p.Y, p.X};
+    case 2: return {-p.X, -p.Y};
+    case 3: return {p.Y, -p.X};
+    default: return p;
+  }
+}
+Path quarter_turn(const Path& path, int q) {
+  Path out(path.size());
+  for (std::size_t i = 0; i < path.size(); ++i) out[i] = quarter_turn(path[i], q);
+  return out;
+}
+// Quarter turns from `from` to `to` degrees, or -1 when that is not a multiple of 90.
+int quarters(double from, double to) {
+  const double q = (to - from) / 90.0;
+  const double r = std::round(q);
+  if (std::abs(q - r) > 1e-12) return -1;
+  return int(((long long)r % 4 + 4) % 4);
+}
 
 struct Nfp {
   Paths paths;
@@ -154,9 +191,28 @@ class Nester {
   std::vector<double> item_area_;  // grid units squared, true shape
   std::vector<Vec2> centers_;      // mm: internal frame = item frame shifted by -center
   double usable_area_ = 0;
-  std::unique_ptr<std::once_flag[]> nfp_flags_;
-  std::vector<Nfp> nfp_cache_;
+  std::unique_ptr<std::once_flag[]> nfp_flags_, canon_flags_;
+  std::vector<Nfp> nfp_cache_, canon_cache_;
 };
+
+// Fills slits and concavities narrower than 2r (grid units): a mitred grow by r, then a mitred
+// shrink by r (which gives corners back exactly), then the region added back (safe side).
+Paths close_narrow(const Paths& region, double r) {
+  Paths grown, closed;
+  CL::ClipperOffset up(4.0);
+  up.AddPaths(region, CL::jtMiter, CL::etClosedPolygon);
+  up.Execute(grown, r);
+  CL::ClipperOffset down(4.0);
+  down.AddPaths(grown, CL::jtMiter, CL::etClosedPolygon);
+  down.Execute(closed, -r);
+  CL::Clipper c;
+  c.AddPaths(closed, CL::ptSubject, true);
+  c.AddPaths(region, CL::ptClip, true);
+  Paths out;
+  c.Execute(CL::ctUnion, out, CL::pftNonZero, CL::pftNonZero);
+  CL::CleanPolygons(out, 1.415);
+  return out;
+}
 
 Path to_path(const Ring& ring, Vec2 shift, double deg, double scale) {
   Path p;
@@ -213,6 +269,16 @@ void Nester::prepare(double width_mm, double height_mm) {
   item_orients_.resize(n);
   item_area_.resize(n);
   const double half_gap = options_.spacing_mm / 2 * scale_ - double(kEps);
+  // With a spacing, slits and concavities narrower than what any part could enter are filled (a
+  // closing of radius <= spacing and <= a quarter of the narrowest part): far fewer convex pieces.
+  double narrowest = 1e300;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Ring& r = items_[i].shape.outer;
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+    for (Vec2 v : r) x0 = std::min(x0, v.x), x1 = std::max(x1, v.x), y0 = std::min(y0, v.y), y1 = std::max(y1, v.y);
+    narrowest = std::min({narrowest, x1 - x0, y1 - y0});
+  }
+  const double close_r = std::min(options_.spacing_mm, narrowest / 4) * scale_;
   for (std::size_t i = 0; i < n; ++i) {
     item_area_[i] = area(items_[i].shape) * scale_ * scale_;
     for (std::size_t t = 0; t < type_first.size(); ++t)
@@ -226,9 +292,11 @@ void Nester::prepare(double width_mm, double height_mm) {
     type_first.push_back(int(i));
     std::vector<double> rots = items_[i].rotations_deg;
     if (rots.empty()) rots = {0};
+    const int first_orient = int(orients_.size());
     for (double deg : rots) {
       Orient o;
       o.deg = deg;
+      o.type = type_of[i];
       Paths region;
       Path outer = to_path(items_[i].shape.outer, centers_[i], deg, scale_);
       if (CL::Area(outer) < 0) std::reverse(outer.begin(), outer.end());
@@ -247,9 +315,34 @@ void Nester::prepare(double width_mm, double height_mm) {
       std::size_t vertices = 0;
       for (const Path& p : region) vertices += p.size();
       const double size = double(std::max(o.box.maxx - o.box.minx, o.box.maxy - o.box.miny));
-      const double tol = vertices > kSimplifyAbove ? kSimplifyRel * size : 0;
-      const Paths shape = grow_and_simplify(region, half_gap + tol, tol);
-      o.pieces = convex_pieces(shape);
+      // Many vertices (outlines sampled from a mesh): simplify within a small tolerance, at most
+      // a quarter of the spacing when that is larger (the gaps grow by that much at most).
+      const double tol = vertices > kSimplifyAbove
+                             ? std::max(kSimplifyRel * size, std::min(0.25, options_.spacing_mm / 4) * scale_)
+                             : 0;
+      const int q = quarters(rots[0], deg);
+      if (q >= 0 && int(orients_.size()) > first_orient) {
+        // An exact quarter-turn of the type's first orient: its NFPs are quarter-turns too.
+        o.canon = first_orient;
+        o.quarter = q;
+        for (const Path& p : orients_[first_orient].pieces) o.pieces.push_back(quarter_turn(p, q));
+        item_orients_[i].push_back(int(orients_.size()));
+        orients_.push_back(std::move(o));
+        continue;
+      }
+      o.canon = int(orients_.size());
+      o.quarter = 0;
+      Paths shape;
+      const Paths closed = close_r > 0 ? close_narrow(grow_and_simplify(region, half_gap, 0), close_r) : Paths{};
+      double t = close_r > 0 ? std::max(tol, std::min(0.25, options_.spacing_mm / 4) * scale_) : tol;
+      // NFP cost grows with the square of the piece count: coarsen (still conservatively) a shape
+      // that needs too many pieces.
+      for (int attempt = 0;; ++attempt) {
+        shape = close_r > 0 ? grow_and_simplify(closed, t, t) : grow_and_simplify(region, half_gap + t, t);
+        o.pieces = convex_pieces(shape);
+        if (o.pieces.size() <= kMaxPieces || attempt == 6) break;
+        t = std::max(2 * t, 1e-3 * size);
+      }
       item_orients_[i].push_back(int(orients_.size()));
       orients_.push_back(std::move(o));
     }
@@ -279,6 +372,9 @@ void Nester::prepare(double width_mm, double height_mm) {
   const std::size_t O = orients_.size();
   nfp_flags_ = std::make_unique<std::once_flag[]>(O * O);
   nfp_cache_.resize(O * O);
+  // Canonical NFPs: (canonical orient A, canonical orient B, quarter turns of B relative to A).
+  canon_flags_ = std::make_unique<std::once_flag[]>(O * O * 4);
+  canon_cache_.resize(O * O * 4);
 }
 
 bool Nester::fits_empty(const Orient& o) const {
@@ -291,7 +387,22 @@ const Nfp& Nester::nfp(int fixed, int moving) {
   const std::size_t k = std::size_t(fixed) * orients_.size() + std::size_t(moving);
   std::call_once(nfp_flags_[k], [&] {
     Nfp& n = nfp_cache_[k];
-    n.paths = no_fit_polygon(orients_[fixed].pieces, orients_[moving].pieces);
+    const Orient &A = orients_[fixed], &B = orients_[moving];
+    if (B.canon >= 0 && B.quarter >= 0 && A.quarter >= 0 && orients_[B.canon].quarter == 0) {
+      // NFP(R A, R B') = R NFP(A, B'): compute (or reuse) it in A's canonical frame.
+      const int rel = (B.quarter - A.quarter + 4) % 4;
+      const std::size_t O = orients_.size();
+      const std::size_t ck = (std::size_t(A.canon) * O + std::size_t(B.canon)) * 4 + std::size_t(rel);
+      std::call_once(canon_flags_[ck], [&] {
+        std::vector<Path> moving_pieces;
+        for (const Path& p : orients_[B.canon].pieces) moving_pieces.push_back(quarter_turn(p, rel));
+        Nfp& c = canon_cache_[ck];
+        c.paths = no_fit_polygon(orients_[A.canon].pieces, moving_pieces);
+      });
+      for (const Path& p : canon_cache_[ck].paths) n.paths.push_back(quarter_turn(p, A.quarter));
+    } else {
+      n.paths = no_fit_polygon(A.pieces, B.pieces);
+    }
     n.box = bounds(n.paths);
   });
   return nfp_cache_[k];
@@ -420,10 +531,7 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
         for (int o : choices) {
           IntPoint pos;
           if (!best_position(o, on, bound, pos, &lower[s][std::size_t(o)])) continue;
-          static const int crit = getenv("NC") ? atoi(getenv("NC")) : 0;  // TUNE
-          const std::pair<cInt, cInt> key = crit == 0 ? std::pair<cInt, cInt>{pos.X + orients_[o].box.minx, pos.Y + orients_[o].box.miny}
-            : crit == 1 ? std::pair<cInt, cInt>{pos.X + orients_[o].box.maxx, pos.Y + orients_[o].box.miny}
-            : std::pair<cInt, cInt>{2 * pos.X + orients_[o].box.maxx + orients_[o].box.minx, pos.Y + orients_[o].box.miny};
+          const std::pair<cInt, cInt> key{pos.X + orients_[o].box.minx, pos.Y + orients_[o].box.miny};
           if (!found || key < best_key) {
             best_key = key;
             best = {item, o, int(s), pos.X, pos.Y};
@@ -587,14 +695,15 @@ Layout Nester::run(long& evaluations) {
   };
   const int ns = int(std::min<long>(long(starts.size()), max_eval));
   std::vector<Layout> first(ns);
+  // The first start always completes (it is the fallback result); the others only in time.
   parallel(ns, [&](int c) {
     first[c].genome = starts[c];
-    decode(first[c], nullptr, 0, nullptr);
+    decode(first[c], nullptr, 0, c == 0 ? nullptr : &deadline);
   });
   evaluations = ns;
   int bi = 0;
   for (int c = 1; c < ns; ++c)
-    if (first[c].score < first[bi].score) bi = c;
+    if (first[c].valid && first[c].score < first[bi].score) bi = c;
   Layout current = first[bi];
   Layout best = current;
 
