@@ -2,3 +2,25 @@ add_executable(crdbrd_bench bench_planner.cpp)
 target_link_libraries(crdbrd_bench PRIVATE crdbrd::planner)
 target_compile_definitions(crdbrd_bench PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
 crdbrd_warnings(crdbrd_bench)
+
+# Nesting benchmarks (need the independent check from tests/nesting, i.e. CRDBRD_BUILD_TESTS).
+# libnest2d (Debian's header-only libnest2d-dev, Clipper backend, NLopt) is a baseline used here
+# only; bench_nesting.cpp includes bench_libnest2d.cpp to run it in the same program.
+if(TARGET crdbrd_nesting_check)
+  set(CRDBRD_LIBNEST2D_DEFS LIBNEST2D_GEOMETRIES_clipper LIBNEST2D_OPTIMIZER_nlopt LIBNEST2D_THREADING_std
+      CRDBRD_ESICUP_DIR="${CMAKE_SOURCE_DIR}/tests/data/esicup")
+  add_executable(crdbrd_bench_libnest2d bench_libnest2d.cpp)
+  target_compile_definitions(crdbrd_bench_libnest2d PRIVATE ${CRDBRD_LIBNEST2D_DEFS})
+  target_link_libraries(crdbrd_bench_libnest2d PRIVATE crdbrd::nesting_check crdbrd::planner
+                        nlohmann_json::nlohmann_json PkgConfig::POLYCLIPPING nlopt Threads::Threads)
+  crdbrd_warnings(crdbrd_bench_libnest2d)
+
+  add_executable(crdbrd_bench_nesting bench_nesting.cpp)
+  target_compile_definitions(crdbrd_bench_nesting PRIVATE ${CRDBRD_LIBNEST2D_DEFS}
+                             CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
+  target_link_libraries(crdbrd_bench_nesting PRIVATE crdbrd::nesting_check crdbrd::layout crdbrd::planner
+                        nlohmann_json::nlohmann_json PkgConfig::POLYCLIPPING nlopt Threads::Threads)
+  crdbrd_warnings(crdbrd_bench_nesting)
+else()
+  message(STATUS "CRDBRD_BUILD_TESTS is off: the nesting benchmarks are not built")
+endif()

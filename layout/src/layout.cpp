@@ -35,7 +35,7 @@ Extent rotated_extent(const Ring& ring, double rotation_deg) {
 }
 
 /// A tile fits an empty sheet in some allowed rotation iff its rotated bounding box does.
-void check_fits(const Tile& tile, const LayoutOptions& o) {
+void check_fits(const Ring& outer, const std::string& name, const LayoutOptions& o) {
   const double uw = o.sheet.width_mm - 2 * o.margin_mm, uh = o.sheet.height_mm - 2 * o.margin_mm;
   if (uw <= 0 || uh <= 0)
     throw Error(ExitCode::usage, "--margin " + fmt_mm(o.margin_mm) + " leaves nothing of the " +
@@ -43,15 +43,50 @@ void check_fits(const Tile& tile, const LayoutOptions& o) {
                                      " mm sheet; use a smaller margin");
   Extent best{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
   for (double r : o.rotations_deg) {
-    const Extent e = rotated_extent(tile.cut.outer, r);
+    const Extent e = rotated_extent(outer, r);
     if (e.w <= uw + 1e-9 && e.h <= uh + 1e-9) return;
     if (e.w * e.h < best.w * best.h) best = e;
   }
   throw Error(ExitCode::layout_failed,
-              tile.name + " (" + fmt_mm(best.w) + " x " + fmt_mm(best.h) + " mm) does not fit the usable " +
+              name + " (" + fmt_mm(best.w) + " x " + fmt_mm(best.h) + " mm) does not fit the usable " +
                   fmt_mm(uw) + " x " + fmt_mm(uh) + " mm of the " + o.sheet.name + " sheet (margin " +
                   fmt_mm(o.margin_mm) + " mm) in any allowed rotation; use a larger --sheet, allow more "
                   "--rotations, or plan the model at a smaller --size");
+}
+
+/// The fit-test parts travel as one block, so they land together on one sheet: the widest part
+/// (the calibration bar) along the bottom, the others side by side above it, `gap` apart.
+struct FitBlock {
+  PolygonWithHoles shape;     ///< the block's rectangle: what the nester places
+  std::vector<Vec2> offsets;  ///< per fit-test part: its tile coordinates -> block coordinates
+};
+
+FitBlock fit_block(const std::vector<Tile>& parts, double gap) {
+  struct Box { double x0, y0, x1, y1; };
+  std::vector<Box> boxes;
+  for (const auto& t : parts) {
+    Box b{1e300, 1e300, -1e300, -1e300};
+    for (Vec2 p : t.cut.outer) b = {std::min(b.x0, p.x), std::min(b.y0, p.y), std::max(b.x1, p.x), std::max(b.y1, p.y)};
+    boxes.push_back(b);
+  }
+  std::size_t widest = 0;
+  for (std::size_t i = 1; i < boxes.size(); ++i)
+    if (boxes[i].x1 - boxes[i].x0 > boxes[widest].x1 - boxes[widest].x0) widest = i;
+  FitBlock block;
+  block.offsets.resize(parts.size());
+  const double row0_h = boxes[widest].y1 - boxes[widest].y0;
+  double width = boxes[widest].x1 - boxes[widest].x0, x = 0, row1_h = 0;
+  block.offsets[widest] = {-boxes[widest].x0, -boxes[widest].y0};
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    if (i == widest) continue;
+    block.offsets[i] = {x - boxes[i].x0, row0_h + gap - boxes[i].y0};
+    x += boxes[i].x1 - boxes[i].x0 + gap;
+    row1_h = std::max(row1_h, boxes[i].y1 - boxes[i].y0);
+  }
+  width = std::max(width, x - gap);
+  const double height = boxes.size() > 1 ? row0_h + gap + row1_h : row0_h;
+  block.shape.outer = {{0, 0}, {width, 0}, {width, height}, {0, height}};
+  return block;
 }
 
 Polyline moved(const Ring& ring, const Placement2& p, bool closed) {
@@ -89,11 +124,15 @@ Layout make_layout(const Design& design, const LayoutOptions& options) {
   if (options.fit_test)
     for (auto& t : fit_test_tiles(design, options.tile)) layout.tiles.push_back(std::move(t));
   if (layout.tiles.empty()) throw Error(ExitCode::bad_design, "the design has no pieces to lay out");
-  for (const auto& t : layout.tiles) check_fits(t, options);
+  const std::vector<Tile> fit_parts(layout.tiles.begin() + static_cast<long>(design_tiles), layout.tiles.end());
+  const FitBlock block = fit_parts.empty() ? FitBlock{} : fit_block(fit_parts, options.spacing_mm);
+  for (std::size_t i = 0; i < design_tiles; ++i) check_fits(layout.tiles[i].cut.outer, layout.tiles[i].name, options);
+  if (!fit_parts.empty()) check_fits(block.shape.outer, "the fit-test parts (coupons and calibration bar)", options);
 
   std::vector<NestItem> items;
-  items.reserve(layout.tiles.size());
-  for (const auto& t : layout.tiles) items.push_back({t.cut, options.rotations_deg});
+  items.reserve(design_tiles + 1);
+  for (std::size_t i = 0; i < design_tiles; ++i) items.push_back({layout.tiles[i].cut, options.rotations_deg});
+  if (!fit_parts.empty()) items.push_back({block.shape, options.rotations_deg});
   NestOptions no;
   no.spacing_mm = options.spacing_mm;
   no.margin_mm = options.margin_mm;
@@ -106,24 +145,32 @@ Layout make_layout(const Design& design, const LayoutOptions& options) {
   layout.nest_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   layout.nest_evaluations = nest.evaluations;
 
-  // The fit-test parts belong on the first sheet, where the operator cuts them first: when they
-  // all landed on one sheet, that sheet becomes the first.
-  if (options.fit_test && design_tiles < layout.tiles.size()) {
-    std::vector<int> fit_sheets;
-    for (const auto& p : nest.placements)
-      if (static_cast<std::size_t>(p.item) >= design_tiles) fit_sheets.push_back(p.sheet);
-    std::sort(fit_sheets.begin(), fit_sheets.end());
-    const int first = fit_sheets.empty() ? 0 : fit_sheets.front();
+  // The fit-test block belongs on the first sheet, where the operator cuts it first.
+  std::vector<NestPlacement> placements;
+  for (const auto& p : nest.placements) {
+    if (p.item < 0 || static_cast<std::size_t>(p.item) >= items.size())
+      throw Error(ExitCode::layout_failed, "internal: the nester returned an invalid placement (please report this)");
+    if (static_cast<std::size_t>(p.item) < design_tiles) {
+      placements.push_back(p);
+      continue;
+    }
+    for (std::size_t k = 0; k < fit_parts.size(); ++k) {
+      const Vec2 o = Placement2{p.placement.rotation_deg, {0, 0}}.apply(block.offsets[k]);
+      placements.push_back({static_cast<int>(design_tiles + k), p.sheet,
+                            {p.placement.rotation_deg, o + p.placement.translation_mm}});
+    }
+  }
+  if (!fit_parts.empty()) {
+    const int first = placements.back().sheet;
     if (first != 0)
-      for (auto& p : nest.placements)
-        p.sheet = p.sheet == first ? 0 : (p.sheet < first ? p.sheet + 1 : p.sheet);
+      for (auto& p : placements) p.sheet = p.sheet == first ? 0 : (p.sheet < first ? p.sheet + 1 : p.sheet);
   }
 
   layout.placements.resize(layout.tiles.size());
   std::vector<bool> seen(layout.tiles.size(), false);
-  for (const auto& p : nest.placements) {
-    if (p.item < 0 || static_cast<std::size_t>(p.item) >= layout.tiles.size() || seen[p.item])
-      throw Error(ExitCode::layout_failed, "internal: the nester returned an invalid placement (please report this)");
+  for (const auto& p : placements) {
+    if (seen[p.item])
+      throw Error(ExitCode::layout_failed, "internal: the nester placed a part twice (please report this)");
     seen[p.item] = true;
     layout.placements[p.item] = {p.item, p.sheet, p.placement};
   }

@@ -89,15 +89,17 @@ Region flare_regions(const Region& material, const std::vector<Slit>& slits, dou
     if (!(len > flare) || !(s.width_mm > 0)) continue;
     const Vec2 d = dv / len, n = perp(d);
     const double half = s.width_mm / 2;
-    const double tol = std::max(s.width_mm, 2 * flare);  // how far the corner may sit off the mouth line
     for (double side : {1.0, -1.0}) {
       const Vec2 c = s.mouth + side * half * n;  // the mouth corner on the design's slit rectangle
-      // Along the wall, just inside the material: where the material begins is the real corner.
+      // Along the wall, just inside the material: the wall's interval that reaches the slit's end
+      // begins at the real corner. (Clipping may have removed material at the design's mouth, so
+      // the slit can open on the contour well inside it.)
       const auto wall = line_intervals(material, c + side * eps * n, d);
-      const auto* w = interval_at(wall, std::min(len / 2, 2 * tol));
-      if (!w || w->first > std::min(len / 2, 2 * tol) || w->second < len / 2) continue;
-      const double a = w->first;
-      if (std::fabs(a) > tol || w->second < a + flare) continue;
+      const double probe = len - std::min(0.5, len / 4);
+      const auto* w = interval_at(wall, probe);
+      if (!w || w->first > probe || w->second < probe) continue;
+      const double a = std::max(0.0, w->first);
+      if (len - a < 2 * flare) continue;  // the wall is too short to chamfer
       // The contour's point `flare` away from the wall (same probe, offset by flare).
       const auto lateral = line_intervals(material, c + side * flare * n, d);
       const auto* l = interval_at(lateral, a);

@@ -27,6 +27,7 @@
 
 #include "../../layout/src/assembly_view.hpp"  // private: the assembly picture's drawing order
 #include "crdbrd/layout/layout.hpp"
+#include "readers.hpp"
 #include "crdbrd/layout/render.hpp"
 #include "crdbrd/planner/design.hpp"
 
@@ -53,54 +54,7 @@ void write_file(const fs::path& p, const std::string& bytes) {
   ASSERT_TRUE(out.good()) << p;
 }
 
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
-struct RunResult {
-  int exit_code = -1;
-  std::string out;
-};
-
-/// Runs a shell command, stdout captured (stderr into the same stream).
-RunResult run(const std::string& command) {
-  RunResult r;
-  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buffer;
-  std::size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) r.out.append(buffer.data(), n);
-  const int status = ::pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-bool have_program(const std::string& name) {
-  return run("command -v " + quote(name) + " >/dev/null").exit_code == 0;
-}
-
-/// A python3 that has ezdxf (the Debian package python3-ezdxf goes with /usr/bin/python3, which
-/// a pyenv shim on PATH may hide).
-std::string python_with_ezdxf() {
-  for (const std::string py : {"python3", "/usr/bin/python3"})
-    if (run(quote(py) + " -c 'import ezdxf' >/dev/null").exit_code == 0) return py;
-  return {};
-}
-
-fs::path read_dxf_script() {
-  const fs::path here = fs::path(__FILE__).parent_path() / "read_dxf.py";
-  if (fs::exists(here)) return here;
-  return fs::path(CRDBRD_ESICUP_DIR).parent_path().parent_path() / "layout" / "read_dxf.py";
-}
+using namespace layout_test;
 
 /// PNG width and height from the IHDR chunk; {0,0} when it is not a PNG.
 std::pair<int, int> png_size(const std::string& png) {

@@ -177,9 +177,10 @@ TEST(Tiles, FlareAndKerfTogether) {
   EXPECT_NEAR(gap_at(t.cut, 49.6, 50), 3.0 + 2 * 0.4 - 2 * 0.1 * std::sqrt(2.0), 1e-2);
 }
 
-TEST(Tiles, FlareOnlyWhereTheCornerIsOnTheContour) {
-  // The contour left of the slit steps down 10 mm below the mouth: that wall is shorter and its
-  // corner is far from the mouth line, so only the right corner is chamfered.
+TEST(Tiles, FlareAtTheRealCornerWhereTheContourStepsBack) {
+  // The contour left of the slit steps down 10 mm below the mouth (as where clipping removed
+  // material at the design's mouth): that wall's corner is where the partner first meets it, so
+  // it is chamfered there, 10 mm inside the mouth line, like the right one at the mouth.
   Piece p;
   p.id = 1;
   p.step = 1;
@@ -187,8 +188,11 @@ TEST(Tiles, FlareOnlyWhereTheCornerIsOnTheContour) {
   p.slits.push_back({2, {50, 50}, {50, 25}, 3.0});
   const double before = area(region_from_rings({p.outline}));
   const Tile t = make_tiles(design_of({p}), plain(0, 1.0))[0];
-  EXPECT_NEAR(before - area(t.material), 0.5, 1e-3);
-  EXPECT_TRUE(contains(t.material, {48.4, 39.9}));  // the left corner kept
+  EXPECT_NEAR(before - area(t.material), 1.0, 1e-3);
+  EXPECT_FALSE(contains(t.material, {48.4, 39.9}));  // the left corner chamfered
+  EXPECT_TRUE(contains(t.material, {48.4, 38.8}));   // by the flare, no more
+  EXPECT_FALSE(contains(t.material, {51.6, 49.9}));  // the right corner chamfered
+  EXPECT_TRUE(contains(t.material, {51.6, 48.8}));
 }
 
 TEST(Tiles, FlareLeavesTheSlitOnAPlannedPieceItsWidth) {

@@ -13,7 +13,8 @@
 namespace crdbrd {
 
 /// A half-slit cut into a piece where it meets its partner: a rectangle of `width` mm from `mouth`
-/// (on the piece's contour) to `end` (inside the material), in the piece's (s,t) coordinates.
+/// (on or outside the piece's contour: where clipping removed material there, the notch opens
+/// further towards `end`) to `end` (inside the material), in the piece's (s,t) coordinates.
 struct Slit {
   int partner = 0;
   Vec2 mouth, end;

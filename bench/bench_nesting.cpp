@@ -1,0 +1,255 @@
+/// \file bench_nesting.cpp
+/// crdbrd's nester (layout/nest.hpp) against libnest2d and the published best, checked by the
+/// independent nesting check (tests/nesting/nesting_check.hpp). Not a test: it prints, it asserts
+/// nothing.
+///
+///   1. Strip packing, ESICUP instances (tests/data/esicup): nest_strip with the given budget;
+///      density = total true part area / (length x strip height). libnest2d runs in the same
+///      program (bench_libnest2d.cpp, convex hulls, best of its configurations); "best" is the
+///      strongest published figure (sparrow, best ever; tests/data/esicup/README.md).
+///   2. Sheets: the planner designs of the benchmark meshes (pieces' outlines and holes,
+///      rotations 0/90/180/270) onto 600 x 400 mm sheets, margin 5 mm, spacing 2 mm: sheets used
+///      and utilisation (parts' area / used sheets' area), next to libnest2d's sheet count on the
+///      convex hulls of the same pieces. A last row nests all the designs' pieces together.
+///
+/// Usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]...
+///                             [--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM]
+///                             [--design FILE]...
+///   --time S     nester budget per instance / tile set, seconds (default 60)
+///   --threads N  nester threads (default 2)
+///   --only NAME  run only these ESICUP instances
+///   --simplify MM  nest the pieces' outlines simplified by MM (Douglas-Peucker; default 0: as
+///                planned)
+///   --libnest2d-only  skip crdbrd's nester (baseline figures only)
+///   --design F   design files (crdbrd plan's JSON) for the sheet part; default: the meshes
+///                bunny00, elephant, armadillo, camel, cow planned here at grid 8, 200 mm, 3 mm
+#define CRDBRD_LIBNEST2D_NO_MAIN
+#include "bench_libnest2d.cpp"  // the libnest2d baseline (crdbrd::ln2d), same program
+
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <regex>
+
+#include "crdbrd/layout/nest.hpp"
+#include "crdbrd/planner/design.hpp"
+#include "crdbrd/planner/error.hpp"
+#include "crdbrd/planner/mesh.hpp"
+#include "crdbrd/planner/planner.hpp"
+#include "nest_support.hpp"
+
+namespace {
+
+using namespace crdbrd;
+using Clock = std::chrono::steady_clock;
+bool g_skip_crdbrd = false;  ///< --libnest2d-only
+double g_simplify_mm = 0;    ///< --simplify: Douglas-Peucker tolerance for the pieces' outlines
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// Published best densities (percent) from the README's table: | name | parts | rot | best | mean |.
+std::map<std::string, std::string> published_best(const std::filesystem::path& dir) {
+  std::map<std::string, std::string> out;
+  std::ifstream in(dir / "README.md");
+  std::string line;
+  const std::regex row(R"(^\|\s*(\w+)\s*\|\s*\d+\s*\|[^|]*\|\s*([0-9.]+)\s*%\s*\|)");
+  std::smatch m;
+  while (std::getline(in, line))
+    if (std::regex_search(line, m, row)) out[m[1]] = m[2].str() + " %";
+  return out;
+}
+
+std::string check_word(const nesting::CheckReport& r) {
+  return r.ok() ? "ok" : std::to_string(r.violations.size()) + " viol.";
+}
+
+void strip_part(const std::filesystem::path& dir, const std::vector<std::string>& only, double budget,
+                int threads) {
+  const auto best = published_best(dir);
+  std::printf("\nStrip packing, ESICUP (crdbrd nest_strip: %.0f s budget, %d threads; libnest2d: "
+              "convex hulls, best of %zu configurations)\n",
+              budget, threads, ln2d::all_configs().size());
+  std::printf("| instance | parts | crdbrd density | time s | evaluations | check | libnest2d density "
+              "(config, time s, check) | published best |\n|---|---|---|---|---|---|---|---|\n");
+  std::fflush(stdout);
+  for (const auto& file : nesting::esicup_files(dir)) {
+    const nesting::EsicupInstance inst = nesting::read_esicup(file);
+    if (!only.empty() && std::find(only.begin(), only.end(), inst.name) == only.end()) continue;
+    const std::vector<layout::NestItem> items = nesting::esicup_nest_items(inst);
+    layout::NestOptions o;
+    o.time_limit_s = budget;
+    o.max_evaluations = 1'000'000'000;
+    o.threads = threads;
+    std::string density = "-", evals = "-", check = "-";
+    double t = 0;
+    const auto t0 = Clock::now();
+    if (!g_skip_crdbrd) try {
+      const layout::StripNestResult r = layout::nest_strip(items, inst.strip_height, o);
+      t = seconds_since(t0);
+      const nesting::CheckReport rep = nesting::check_strip(items, r, inst.strip_height, o);
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.2f %%", 100 * inst.part_area() / (r.length_mm * inst.strip_height));
+      density = buf;
+      evals = std::to_string(r.evaluations);
+      check = check_word(rep);
+      if (!rep.ok()) std::fprintf(stderr, "%s: %s\n", inst.name.c_str(), nesting::describe(rep, 5).c_str());
+    } catch (const std::exception& e) {
+      t = seconds_since(t0);
+      check = std::string("error: ") + e.what();
+    }
+    const ln2d::StripRun ln = ln2d::best_strip(inst);
+    const auto b = best.find(inst.name);
+    std::printf("| %s | %d | %s | %.1f | %s | %s | %.2f %% (%s, %.2f, %s) | %s |\n", inst.name.c_str(),
+                inst.part_count(), density.c_str(), t, evals.c_str(), check.c_str(), 100 * ln.density,
+                ln.config.c_str(), ln.seconds, ln.valid ? "ok" : "FAILS",
+                b == best.end() ? "-" : b->second.c_str());
+    std::fflush(stdout);
+  }
+}
+
+struct TileSet {
+  std::string name;
+  Design design;
+};
+
+void sheet_part(const std::vector<TileSet>& sets, double budget, int threads) {
+  const double W = 600, H = 400, margin = 5, spacing = 2;
+  const std::vector<double> rotations = {0, 90, 180, 270};
+  char note[64] = "as planned";
+  if (g_simplify_mm > 0) std::snprintf(note, sizeof note, "simplified by %g mm", g_simplify_mm);
+  const std::string simplify_note = note;
+  std::printf("\nSheets %.0f x %.0f mm, margin %.0f, spacing %.0f, rotations 0/90/180/270 (crdbrd "
+              "nest_sheets: %.0f s budget, %d threads; libnest2d: convex hulls, fewest sheets of %zu "
+              "configurations); outlines %s\n",
+              W, H, margin, spacing, budget, threads, ln2d::all_configs().size(),
+              simplify_note.c_str());
+  std::printf("| design | pieces / vertices | parts' area m2 | crdbrd sheets | utilisation | time s | evaluations | "
+              "check | libnest2d sheets (utilisation, config, time s, check) |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::fflush(stdout);
+  for (const TileSet& set : sets) {
+    std::vector<layout::NestItem> items = nesting::design_nest_items(set.design, rotations);
+    std::size_t vertices = 0;
+    for (auto& it : items) {
+      it.shape = nesting::simplified(it.shape, g_simplify_mm);
+      vertices += it.shape.outer.size();
+      for (const Ring& h : it.shape.holes) vertices += h.size();
+    }
+    layout::NestOptions o;
+    o.time_limit_s = budget;
+    o.max_evaluations = 1'000'000'000;
+    o.threads = threads;
+    o.margin_mm = margin;
+    o.spacing_mm = spacing;
+    std::vector<Ring> outers;
+    std::vector<double> areas;
+    double part_area = 0;
+    for (const auto& it : items) {
+      outers.push_back(it.shape.outer);
+      double a = std::abs(signed_area(it.shape.outer));
+      for (const Ring& h : it.shape.holes) a -= std::abs(signed_area(h));
+      areas.push_back(a);
+      part_area += a;
+    }
+    std::string sheets = "-", util = "-", evals = "-", check = "-";
+    double t = 0;
+    const auto t0 = Clock::now();
+    if (!g_skip_crdbrd) try {
+      const layout::SheetNestResult r = layout::nest_sheets(items, W, H, o);
+      t = seconds_since(t0);
+      const nesting::CheckReport rep = nesting::check_sheets(items, r, W, H, o);
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.1f %%", 100 * rep.placed_area_mm2 / (r.sheet_count * W * H));
+      sheets = std::to_string(r.sheet_count);
+      util = buf;
+      evals = std::to_string(r.evaluations);
+      check = check_word(rep);
+      if (!rep.ok()) std::fprintf(stderr, "%s: %s\n", set.name.c_str(), nesting::describe(rep, 5).c_str());
+    } catch (const std::exception& e) {
+      t = seconds_since(t0);
+      check = std::string("error: ") + e.what();
+    }
+    const ln2d::SheetRun ln = ln2d::best_sheets(outers, areas, W, H, margin, spacing, rotations);
+    std::string ln_sheets = std::to_string(ln.sheets);
+    if (ln.unplaced > 0) ln_sheets += " (" + std::to_string(ln.unplaced) + " dropped)";
+    if (!ln.check.ok())
+      std::fprintf(stderr, "%s (libnest2d): %s\n", set.name.c_str(), nesting::describe(ln.check, 5).c_str());
+    std::printf("| %s | %zu / %zu | %.3f | %s | %s | %.1f | %s | %s | %s (%.1f %%, %s, %.1f, %s) |\n",
+                set.name.c_str(), items.size(), vertices, part_area / 1e6, sheets.c_str(), util.c_str(), t, evals.c_str(), check.c_str(),
+                ln_sheets.c_str(), 100 * ln.utilization, ln.config.c_str(), ln.seconds,
+                check_word(ln.check).c_str());
+    std::fflush(stdout);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double budget = 60;
+  int threads = 2;
+  std::filesystem::path esicup = CRDBRD_ESICUP_DIR;
+  std::vector<std::string> only, design_files;
+  bool strip = true, sheets = true;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--time") budget = std::stod(next());
+    else if (a == "--threads") threads = std::stoi(next());
+    else if (a == "--esicup") esicup = next();
+    else if (a == "--only") only.push_back(next());
+    else if (a == "--design") design_files.push_back(next());
+    else if (a == "--no-strip") strip = false;
+    else if (a == "--no-sheets") sheets = false;
+    else if (a == "--libnest2d-only") g_skip_crdbrd = true;
+    else if (a == "--simplify") g_simplify_mm = std::stod(next());
+    else {
+      std::fprintf(stderr,
+                   "usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]... "
+                   "[--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM] [--design FILE]...\n");
+      return 2;
+    }
+  }
+  try {
+    if (strip) strip_part(esicup, only, budget, threads);
+    if (sheets) {
+      std::vector<TileSet> sets;
+      if (!design_files.empty()) {
+        for (const auto& f : design_files)
+          sets.push_back({std::filesystem::path(f).stem().string(), read_design(f)});
+      } else {
+        for (const char* mesh : {"bunny00", "elephant", "armadillo", "camel", "cow"}) {
+          MeshLoadOptions lo;
+          lo.size_mm = 200;
+          PlanOptions po;
+          po.grid = {8, 8, 8};
+          po.thickness_mm = 3;
+          const auto t0 = Clock::now();
+          Design d = plan(load_mesh(std::string(CRDBRD_TEST_DATA) + "/" + mesh + ".off", lo), po).design;
+          std::fprintf(stderr, "planned %s at grid 8: %zu pieces in %.1f s\n", mesh, d.pieces.size(),
+                       seconds_since(t0));
+          sets.push_back({std::string(mesh) + "_g8", std::move(d)});
+        }
+      }
+      // All designs together: the only set that needs more than one sheet.
+      if (sets.size() > 1) {
+        TileSet all{"all " + std::to_string(sets.size()), Design{}};
+        for (const TileSet& set : sets)
+          all.design.pieces.insert(all.design.pieces.end(), set.design.pieces.begin(), set.design.pieces.end());
+        sets.push_back(std::move(all));
+      }
+      sheet_part(sets, budget, threads);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
