@@ -17,7 +17,10 @@
 ///  - Placing a part: feasible reference positions = inner-fit rectangle of the usable sheet minus
 ///    the union of the NFPs of the parts already there (Clipper differences over x windows from
 ///    the left, each with only the NFPs that reach into it, starting where the previous part of
-///    that shape found nothing: feasible sets only shrink). The part goes to the bottom-left-most
+///    that shape found nothing: feasible sets only shrink; strip: a layout keeps these bounds per
+///    position, so a candidate that re-places from position k starts from the base's bounds at k;
+///    vertices of an NFP beyond one side of the window are dropped, keeping the first and the last
+///    of each run, which changes nothing inside it). The part goes to the bottom-left-most
 ///    feasible vertex (least x of its left edge, then least y) over its allowed rotations. Sheets
 ///    are filled first-fit: the first sheet where the part fits.
 ///  - A search over the order and the rotations of the parts: late-acceptance hill climbing over
@@ -28,7 +31,8 @@
 ///    Sheets: the score is (sheet count, area on the last sheet, ...). Strip: the search looks for
 ///    a layout that fits a target length 1% (later less) shorter than the best so far, scoring
 ///    the area that does not fit (placed after the rest), which guides it much better than the
-///    length alone.
+///    length alone. A candidate that could not be accepted anyway (more area left over than both
+///    the current layout and the late-acceptance entry) stops decoding as soon as that is certain.
 /// Why not libnest2d: it overlaps concave parts (it nests convex hulls or gets NFPs of concave
 /// shapes wrong), which would cut slits through neighbouring tiles; here every NFP is exact.
 ///
@@ -151,8 +155,12 @@ struct Layout {
   std::vector<Placed> placed;    // in placement order, one per item (sheet -1: deferred)
   std::vector<Placed> deferred;  // strip: the parts that did not fit the target length, placed after
   cInt target = 0;               // strip: the length the layout was decoded for
+  // Strip: before part k is placed, no feasible position of orient o lies left of
+  // lower[k * orients + o] (see best_position); a decode from k on starts from there.
+  std::vector<cInt> lower;
   Score score;
   bool valid = false;
+  bool rejected = false;  // strip: decode stopped, the score would have exceeded its bound
 };
 
 class Nester {
@@ -173,7 +181,8 @@ class Nester {
   const Nfp& nfp(int fixed, int moving);
   bool best_position(int o, const std::vector<const Placed*>& on_sheet, cInt xmax, IntPoint& pos,
                      cInt* lower);
-  bool decode(Layout& out, const Layout* base, std::size_t from, const Clock::time_point* deadline);
+  bool decode(Layout& out, const Layout* base, std::size_t from, const Clock::time_point* deadline,
+              const Score* reject_above = nullptr);
   bool fits_length(const Orient& o, cInt xmax) const {
     return xmax - margin_ - (o.box.maxx - o.box.minx) >= -1;
   }
@@ -451,11 +460,7 @@ bool Nester::best_position(int o, const std::vector<const Placed*>& on_sheet, cI
       if (n.box.maxx + q.dx <= win.minx || n.box.minx + q.dx >= win.maxx ||
           n.box.maxy + q.dy <= win.miny || n.box.miny + q.dy >= win.maxy)
         continue;
-      for (const Path& path : n.paths) {
-        Path t(path.size());
-        for (std::size_t i = 0; i < path.size(); ++i) t[i] = {path[i].X + q.dx, path[i].Y + q.dy};
-        clip.push_back(std::move(t));
-      }
+      for (const Path& path : n.paths) append_cropped(clip, path, q.dx, q.dy, win);
     }
     if (clip.empty()) {
       pos = {win.minx, win.miny};
@@ -481,12 +486,15 @@ bool Nester::best_position(int o, const std::vector<const Placed*>& on_sheet, cI
   return true;
 }
 
+// reject_above (strip only): once the area that does not fit the target exceeds its, the score
+// can only be worse; the decode stops there (true, with rejected set and valid not).
 bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
-                    const Clock::time_point* deadline) {
+                    const Clock::time_point* deadline, const Score* reject_above) {
   const std::size_t n = items_.size();
   out.placed.clear();
   out.deferred.clear();
   out.valid = false;
+  out.rejected = false;
   if (base) {
     out.placed.assign(base->placed.begin(), base->placed.begin() + long(from));
     // The prefix decodes alike, but identical parts may have swapped: take the genome's ids.
@@ -509,6 +517,15 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
   static const std::vector<const Placed*> kEmpty;
   // Per sheet and orient: no feasible position left of this x (see best_position).
   std::vector<std::vector<cInt>> lower;
+  const std::size_t O = orients_.size();
+  if (strip_) {
+    // The prefix is the base's: so are its lower bounds (the feasible sets only shrink).
+    out.lower.resize(n * O);
+    if (base && base->lower.size() == n * O && from < n) {
+      std::copy(base->lower.begin(), base->lower.begin() + long(from * O), out.lower.begin());
+      lower.emplace_back(base->lower.begin() + long(from * O), base->lower.begin() + long((from + 1) * O));
+    }
+  }
   // Places `item` on the first sheet where it fits; false if none (strip: within xmax).
   auto place = [&](int item, cInt bound, Placed& best) {
     std::vector<int> choices;
@@ -547,9 +564,18 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
     sheets[p.sheet].push_back(&p);
     used[p.sheet] += item_area_[p.item];
   };
+  // The area that did not fit so far, summed in the order the score sums it (same rounding).
+  double unfit = 0;
+  for (const Placed& p : out.placed)
+    if (p.sheet < 0) unfit += item_area_[p.item];
+  const bool may_reject = strip_ && reject_above;
   for (std::size_t k = from; k < n; ++k) {
     if (deadline && Clock::now() > *deadline) return false;
     const int item = out.genome.order[k];
+    if (strip_) {
+      if (lower.empty()) lower.emplace_back(O, -(cInt(1) << 60));
+      std::copy(lower[0].begin(), lower[0].end(), out.lower.begin() + long(k * O));
+    }
     Placed best;
     if (place(item, xmax, best)) {
       out.placed.push_back(best);
@@ -560,6 +586,11 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
       d.item = item;
       d.sheet = -1;
       out.placed.push_back(d);
+      unfit += item_area_[item];
+      if (may_reject && unfit > reject_above->a) {
+        out.rejected = true;
+        return true;
+      }
     }
   }
   // Strip: what did not fit the target length goes into the unbounded strip, in order.
@@ -734,8 +765,11 @@ Layout Nester::run(long& evaluations) {
       cand[c].genome = mutate(current.genome, rng, from[c]);
       cand[c].target = current.target;
     }
+    Score& h = history[std::size_t(step) % kHistory];
+    // Only a candidate <= current or < h can be accepted: the others may stop early.
+    const Score bound = current.score < h ? h : current.score;
     parallel(K, [&](int c) {
-      if (!decode(cand[c], &current, from[c], &deadline)) cand[c].valid = false;
+      if (!decode(cand[c], &current, from[c], &deadline, &bound)) cand[c].valid = false, cand[c].rejected = false;
     });
     int pick = -1;
     for (int c = 0; c < K; ++c) {
@@ -743,11 +777,10 @@ Layout Nester::run(long& evaluations) {
       if (pick < 0 || cand[c].score < cand[pick].score) pick = c;
     }
     bool complete = true;
-    for (int c = 0; c < K; ++c) complete = complete && cand[c].valid;
+    for (int c = 0; c < K; ++c) complete = complete && (cand[c].valid || cand[c].rejected);
     if (!complete) break;  // the time limit stopped this step
     evaluations += K;
-    Score& h = history[std::size_t(step) % kHistory];
-    if (cand[pick].score <= current.score || cand[pick].score < h) std::swap(current, cand[pick]);
+    if (pick >= 0 && (cand[pick].score <= current.score || cand[pick].score < h)) std::swap(current, cand[pick]);
     if (current.score < h) h = current.score;
     if (++since_best > kKick && evaluations < max_eval) {
       // Stuck: restart from the best layout shaken by a few random moves.

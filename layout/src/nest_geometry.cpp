@@ -276,6 +276,41 @@ Paths grow_and_simplify(const Paths& region, double delta, double tolerance) {
   return clean;
 }
 
+void append_cropped(Paths& out, const Path& ring, cInt dx, cInt dy, const Box& box) {
+  const std::size_t n = ring.size();
+  if (n == 0) return;
+  auto side = [&](const IntPoint& p) {
+    const cInt x = p.X + dx, y = p.Y + dy;
+    return x > box.maxx ? 1 : x < box.minx ? 2 : y > box.maxy ? 3 : y < box.miny ? 4 : 0;
+  };
+  std::vector<unsigned char> code(n);
+  for (std::size_t i = 0; i < n; ++i) code[i] = static_cast<unsigned char>(side(ring[i]));
+  std::size_t start = n;
+  for (std::size_t i = 0; i < n && start == n; ++i)
+    if (code[i] != code[(i + n - 1) % n]) start = i;
+  if (start == n && code[0] != 0) return;  // wholly beyond one side
+  Path t;
+  t.reserve(n);
+  auto put = [&](std::size_t i) { t.push_back({ring[i].X + dx, ring[i].Y + dy}); };
+  if (start == n) {
+    for (std::size_t i = 0; i < n; ++i) put(i);
+  } else {
+    for (std::size_t k = 0; k < n;) {  // runs of equal codes, from a run's first vertex
+      const std::size_t i = (start + k) % n;
+      std::size_t len = 1;
+      while (k + len < n && code[(start + k + len) % n] == code[i]) ++len;
+      if (code[i] == 0 || len <= 2) {
+        for (std::size_t m = 0; m < len; ++m) put((i + m) % n);
+      } else {
+        put(i);
+        put((i + len - 1) % n);
+      }
+      k += len;
+    }
+  }
+  if (t.size() >= 3) out.push_back(std::move(t));
+}
+
 std::vector<Path> convex_pieces(const Paths& region) {
   CL::Clipper clip;
   clip.StrictlySimple(true);

@@ -42,4 +42,11 @@ Path convex_hull(std::vector<IntPoint> pts);
 /// i.e. fixed ⊕ (−moving), as a union with real holes.
 Paths no_fit_polygon(const std::vector<Path>& fixed_pieces, const std::vector<Path>& moving_pieces);
 
+/// Appends `ring` moved by (dx, dy) to `out`, with fewer vertices where that changes nothing
+/// inside `box`: of a run of consecutive vertices strictly beyond one side of the box only the
+/// first and the last are kept (the chord between them stays beyond that side too, so the ring's
+/// winding numbers inside the box, and the edges there, are exactly the same); a ring wholly
+/// beyond one side is left out.
+void append_cropped(Paths& out, const Path& ring, cInt dx, cInt dy, const Box& box);
+
 }  // namespace crdbrd::layout::nestgeo
