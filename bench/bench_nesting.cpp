@@ -12,7 +12,7 @@
 ///      and utilisation (parts' area / used sheets' area), next to libnest2d's sheet count on the
 ///      convex hulls of the same pieces. A last row nests all the designs' pieces together.
 ///
-/// Usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]...
+/// Usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]... [--sheet WxH]
 ///                             [--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM]
 ///                             [--design FILE]...
 ///   --time S     nester budget per instance / tile set, seconds (default 60)
@@ -115,8 +115,10 @@ struct TileSet {
   Design design;
 };
 
+double g_sheet_w = 600, g_sheet_h = 400;  // --sheet WxH, mm
+
 void sheet_part(const std::vector<TileSet>& sets, double budget, int threads) {
-  const double W = 600, H = 400, margin = 5, spacing = 2;
+  const double W = g_sheet_w, H = g_sheet_h, margin = 5, spacing = 2;
   const std::vector<double> rotations = {0, 90, 180, 270};
   char note[64] = "as planned";
   if (g_simplify_mm > 0) std::snprintf(note, sizeof note, "simplified by %g mm", g_simplify_mm);
@@ -210,10 +212,16 @@ int main(int argc, char** argv) {
     else if (a == "--no-sheets") sheets = false;
     else if (a == "--libnest2d-only") g_skip_crdbrd = true;
     else if (a == "--simplify") g_simplify_mm = std::stod(next());
+    else if (a == "--sheet") {
+      const std::string v = next();
+      const auto x = v.find('x');
+      g_sheet_w = std::stod(v.substr(0, x));
+      g_sheet_h = std::stod(v.substr(x + 1));
+    }
     else {
       std::fprintf(stderr,
                    "usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]... "
-                   "[--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM] [--design FILE]...\n");
+                   "[--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM] [--sheet WxH] [--design FILE]...\n");
       return 2;
     }
   }
