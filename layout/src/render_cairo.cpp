@@ -46,11 +46,8 @@ void check(cairo_status_t status, const char* what) {
 void set_rgb(cairo_t* cr, detail::Rgb c) { cairo_set_source_rgb(cr, c.r, c.g, c.b); }
 
 void stroke_colour(cairo_t* cr, Operation op) {
-  switch (op) {
-    case Operation::score: cairo_set_source_rgb(cr, 0, 0, 1); break;
-    case Operation::cut_inner: cairo_set_source_rgb(cr, 1, 0, 0); break;
-    case Operation::cut_outer: cairo_set_source_rgb(cr, 0, 0, 0); break;
-  }
+  const OperationColour& c = operation_colour(op);
+  cairo_set_source_rgb(cr, c.r / 255.0, c.g / 255.0, c.b / 255.0);
 }
 
 const Sheet& sheet_at(const Layout& layout, int sheet, const char* what) {

@@ -74,15 +74,6 @@ class StringWriter final : public DL_WriterA {
   mutable std::string out_;
 };
 
-int layer_colour(Operation op) {
-  switch (op) {
-    case Operation::score: return 5;      // blue
-    case Operation::cut_inner: return 1;  // red
-    case Operation::cut_outer: return 7;  // black / white
-  }
-  return 7;
-}
-
 }  // namespace
 
 std::string sheet_dxf(const Layout& layout, int sheet) {
@@ -125,7 +116,7 @@ std::string sheet_dxf(const Layout& layout, int sheet) {
   dxf.writeLayer(dw, DL_LayerData("0", 0), DL_Attributes("", 7, -3, "CONTINUOUS", 1.0));
   for (Operation op : kOperations)
     dxf.writeLayer(dw, DL_LayerData(operation_name(op), 0),
-                   DL_Attributes("", layer_colour(op), -3, "CONTINUOUS", 1.0));
+                   DL_Attributes("", operation_colour(op).aci, -3, "CONTINUOUS", 1.0));
   dw.tableEnd();
 
   dw.tableStyle(1);

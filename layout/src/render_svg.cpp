@@ -45,15 +45,6 @@ std::string xml_escape(const std::string& text) {
   return out;
 }
 
-const char* stroke_colour(Operation op) {
-  switch (op) {
-    case Operation::score: return "#0000FF";
-    case Operation::cut_inner: return "#FF0000";
-    case Operation::cut_outer: return "#000000";
-  }
-  return "#000000";
-}
-
 }  // namespace
 
 std::string sheet_svg(const Layout& layout, int sheet) {
@@ -85,7 +76,7 @@ std::string sheet_svg(const Layout& layout, int sheet) {
     out += "<g id=\"";
     out += operation_name(op);
     out += "\" fill=\"none\" stroke=\"";
-    out += stroke_colour(op);
+    out += operation_colour(op).hex;
     out += "\" stroke-width=\"0.1\" stroke-linejoin=\"round\" stroke-linecap=\"round\">\n";
     for (const SheetPath& path : s.paths) {
       if (path.operation != op || path.line.points.empty()) continue;

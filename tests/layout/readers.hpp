@@ -7,6 +7,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
+#include <utility>
+#include <vector>
 #include <sstream>
 #include <string>
 
@@ -61,6 +64,24 @@ inline fs::path read_dxf_script() {
   const fs::path here = fs::path(__FILE__).parent_path() / "read_dxf.py";
   if (fs::exists(here)) return here;
   return fs::path(CRDBRD_ESICUP_DIR).parent_path().parent_path() / "layout" / "read_dxf.py";
+}
+
+struct PdfInfo {
+  int pages = 0;
+  std::vector<std::pair<double, double>> sizes_mm;
+};
+
+/// pdfinfo's page count and every page's size, converted from points to mm.
+inline PdfInfo pdf_info(const fs::path& pdf) {
+  PdfInfo info;
+  const RunResult r = run("pdfinfo -f 1 -l 100000 " + quote(pdf.string()));
+  if (r.exit_code != 0) return info;
+  std::smatch m;
+  if (std::regex_search(r.out, m, std::regex("Pages:\\s+(\\d+)"))) info.pages = std::stoi(m[1]);
+  const std::regex size_re("Page\\s+\\d+ size:\\s+([0-9.]+) x ([0-9.]+) pts");
+  for (auto it = std::sregex_iterator(r.out.begin(), r.out.end(), size_re); it != std::sregex_iterator(); ++it)
+    info.sizes_mm.emplace_back(std::stod((*it)[1]) * 25.4 / 72, std::stod((*it)[2]) * 25.4 / 72);
+  return info;
 }
 
 }  // namespace layout_test

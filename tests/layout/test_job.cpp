@@ -499,22 +499,6 @@ void DxfReadsBackInEzdxfWithOnePolylinePerContour(const Job* j, const Case& para
   }
 }
 
-struct PdfInfo {
-  int pages = 0;
-  std::vector<std::pair<double, double>> sizes_mm;
-};
-
-PdfInfo pdf_info(const fs::path& pdf) {
-  PdfInfo info;
-  const RunResult r = run("pdfinfo -f 1 -l 100000 " + quote(pdf.string()));
-  if (r.exit_code != 0) return info;
-  std::smatch m;
-  if (std::regex_search(r.out, m, std::regex("Pages:\\s+(\\d+)"))) info.pages = std::stoi(m[1]);
-  const std::regex size_re("Page\\s+\\d+ size:\\s+([0-9.]+) x ([0-9.]+) pts");
-  for (auto it = std::sregex_iterator(r.out.begin(), r.out.end(), size_re); it != std::sregex_iterator(); ++it)
-    info.sizes_mm.emplace_back(std::stod((*it)[1]) * 25.4 / 72, std::stod((*it)[2]) * 25.4 / 72);
-  return info;
-}
 
 void check_pdf(const Job& job, const fs::path& scratch) {
   const fs::path file = job.dir / "preview.pdf";

@@ -11,6 +11,7 @@
 
 #include "crdbrd/layout/nest.hpp"
 #include "crdbrd/planner/error.hpp"
+#include "test_support.hpp"
 
 using namespace crdbrd;
 using namespace crdbrd::layout;
@@ -21,7 +22,7 @@ constexpr double kScale = 1e4;  // 0.1 micrometre grid for the checks
 constexpr double kTol = 1e-3;  // mm: what the checks forgive (the nester's tolerance: 4 grid units,
                                // 4e-4 mm on sheets; coarser on a long strip of large parts)
 
-Ring rect(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
+using test_support::rect;
 
 NestItem item(Ring outer, std::vector<double> rotations = {0}, std::vector<Ring> holes = {}) {
   NestItem it;

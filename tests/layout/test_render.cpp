@@ -416,23 +416,6 @@ TEST_F(RenderTest, PngThumbnailHasTheLongestSideAsked) {
 // ------------------------------------------------------------------------------------------------
 // PDF
 
-struct PdfInfo {
-  int pages = 0;
-  std::vector<std::pair<double, double>> sizes;  // pts
-};
-
-PdfInfo pdf_info(const fs::path& pdf) {
-  PdfInfo info;
-  const RunResult r = run("pdfinfo -f 1 -l 100000 " + quote(pdf.string()));
-  if (r.exit_code != 0) return info;
-  std::smatch m;
-  if (std::regex_search(r.out, m, std::regex("Pages:\\s+(\\d+)"))) info.pages = std::stoi(m[1]);
-  const std::regex size_re("Page\\s+\\d+ size:\\s+([0-9.]+) x ([0-9.]+) pts");
-  for (auto it = std::sregex_iterator(r.out.begin(), r.out.end(), size_re);
-       it != std::sregex_iterator(); ++it)
-    info.sizes.emplace_back(std::stod((*it)[1]), std::stod((*it)[2]));
-  return info;
-}
 
 TEST_F(RenderTest, PreviewPdfHasSummarySheetsAtOneToOneAndSteps) {
   if (!have_program("pdfinfo") || !have_program("pdftoppm"))
@@ -444,14 +427,14 @@ TEST_F(RenderTest, PreviewPdfHasSummarySheetsAtOneToOneAndSteps) {
   const PdfInfo info = pdf_info(file);
   const std::size_t sheets = layout.sheets.size(), steps = design.pieces.size();
   ASSERT_EQ(info.pages, static_cast<int>(1 + sheets + steps));  // summary + sheets + steps
-  ASSERT_EQ(info.sizes.size(), 1 + sheets + steps);
+  ASSERT_EQ(info.sizes_mm.size(), 1 + sheets + steps);
   for (std::size_t i = 0; i < sheets; ++i) {
-    EXPECT_NEAR(info.sizes[1 + i].first * 25.4 / 72, layout.sheets[i].width_mm, 0.05) << i;
-    EXPECT_NEAR(info.sizes[1 + i].second * 25.4 / 72, layout.sheets[i].height_mm, 0.05) << i;
+    EXPECT_NEAR(info.sizes_mm[1 + i].first, layout.sheets[i].width_mm, 0.05) << i;
+    EXPECT_NEAR(info.sizes_mm[1 + i].second, layout.sheets[i].height_mm, 0.05) << i;
   }
   for (std::size_t k = 0; k < steps; ++k) {  // A4 landscape
-    EXPECT_NEAR(info.sizes[1 + sheets + k].first * 25.4 / 72, 297, 0.1);
-    EXPECT_NEAR(info.sizes[1 + sheets + k].second * 25.4 / 72, 210, 0.1);
+    EXPECT_NEAR(info.sizes_mm[1 + sheets + k].first, 297, 0.1);
+    EXPECT_NEAR(info.sizes_mm[1 + sheets + k].second, 210, 0.1);
   }
 
   // Render the last step's page and the summary: the highlight colour is on the step only.

@@ -90,7 +90,7 @@ TEST_P(TileSet, NestSheetsPassesTheCheck) {
 
 INSTANTIATE_TEST_SUITE_P(Meshes, TileSet, ::testing::Values("bunny00", "elephant"));
 
-Ring rect(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
+using test_support::rect;
 
 TEST(Nester, SmallPartsGoIntoAHoleWithTheSpacing) {
   // A 300 mm frame with a 200 mm hole and sixteen 40 mm squares on a 320 mm sheet: the frame

@@ -18,6 +18,15 @@ inline constexpr Operation kOperations[] = {Operation::score, Operation::cut_inn
 /// "score", "cut-inner", "cut-outer" (the names in layout.json, the SVG ids and the DXF layers).
 const char* operation_name(Operation op);
 
+/// The colour convention of the cut files, one per operation: score blue, cut-inner red,
+/// cut-outer black. SVG and PNG/PDF use `rgb`; DXF layers use the AutoCAD colour index `aci`.
+struct OperationColour {
+  unsigned char r, g, b;  ///< 0-255
+  const char* hex;        ///< "#RRGGBB"
+  int aci;                ///< 5 blue, 1 red, 7 black/white
+};
+const OperationColour& operation_colour(Operation op);
+
 /// An open or closed polyline (closed: the last point joins the first; it is not repeated).
 struct Polyline {
   std::vector<Vec2> points;
