@@ -30,6 +30,8 @@ endif()
 
 add_subdirectory(planner)
 add_subdirectory(layout)
+add_subdirectory(device)
+add_subdirectory(simulators)
 add_subdirectory(cli)
 if(CRDBRD_BUILD_TESTS)
   enable_testing()

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <iostream>
 
+#include "crdbrd/device/job_program.hpp"
+#include "crdbrd/device/profile.hpp"
 #include "crdbrd/layout/job.hpp"
 #include "crdbrd/layout/layout.hpp"
 #include "crdbrd/layout/sheet.hpp"
@@ -232,6 +234,61 @@ int run_make(PlanArgs& p, const LayoutArgs& a) {
   return 0;
 }
 
+struct ProgramArgs {
+  std::string job;
+  std::string profile = "grbl-diode-400";
+  int sheet = 0;
+  std::vector<double> offset_mm{0, 0};
+  bool keep_order = false;
+  bool merge_shared = false;
+  bool quiet = false;
+};
+
+std::string duration(double s) {
+  char buf[64];
+  const long t = std::lround(s);
+  if (t >= 3600) std::snprintf(buf, sizeof buf, "%ld h %02ld min", t / 3600, (t / 60) % 60);
+  else std::snprintf(buf, sizeof buf, "%ld min %02ld s", t / 60, t % 60);
+  return buf;
+}
+
+int run_program(const ProgramArgs& a) {
+  const device::MachineProfile profile = device::find_profile(a.profile);
+  device::ProgramOptions o;
+  o.sheet_offset_mm = {a.offset_mm.at(0), a.offset_mm.at(1)};
+  o.toolpath.optimize = !a.keep_order;
+  o.toolpath.merge_shared_edges = a.merge_shared;
+  const auto infos = device::write_job_programs(a.job, profile, o, a.sheet);
+  for (const auto& i : infos)
+    for (const auto& w : i.warnings) std::cerr << "crdbrd: warning: sheet " << i.sheet << ": " << w << "\n";
+  if (a.quiet) return 0;
+  double total = 0;
+  std::printf("profile     %s (%s, %.0f x %.0f mm bed)\n", profile.name.c_str(), device::machine_kind_name(profile.kind),
+              profile.bed_width_mm, profile.bed_height_mm);
+  for (const auto& i : infos) {
+    std::printf("sheet %-5d %s: about %s, cut %.2f m, travel %.2f m (layout order %.2f m), %zu lines\n", i.sheet,
+                i.file.c_str(), duration(i.estimated_s).c_str(), i.cut_mm / 1000, i.travel_mm / 1000,
+                i.naive_travel_mm / 1000, i.lines);
+    total += i.estimated_s;
+  }
+  std::printf("total       about %s for %zu sheet(s)\n", duration(total).c_str(), infos.size());
+  std::printf("job         %s/ (program.json, profile.json)\n", a.job.c_str());
+  return 0;
+}
+
+int run_profiles(const std::string& show) {
+  if (!show.empty()) {
+    std::cout << device::profile_to_json(device::find_profile(show));
+    return 0;
+  }
+  for (const auto& p : device::builtin_profiles())
+    std::printf("%-16s %-13s %5.0f x %-5.0f mm  %s\n", p.name.c_str(), device::machine_kind_name(p.kind),
+                p.bed_width_mm, p.bed_height_mm, p.description.c_str());
+  std::printf("\nA profile file (JSON, docs/machine-profiles.md) works wherever a name does: "
+              "`crdbrd profiles --show NAME > mine.json`, edit, then --profile mine.json\n");
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -254,6 +311,25 @@ int main(int argc, char** argv) {
   CLI::App* make_cmd = app.add_subcommand("make", "Plan a mesh and lay it out in one go: the job folder");
   add_plan_options(*make_cmd, make_plan_args, false);
   add_layout_options(*make_cmd, make_layout_args);
+  ProgramArgs program_args;
+  CLI::App* program_cmd =
+      app.add_subcommand("program", "Write a machine program per sheet of a job folder (G-code or HPGL)");
+  program_cmd->add_option("job", program_args.job, "Job folder written by crdbrd layout or crdbrd make")->required();
+  program_cmd->add_option("--profile", program_args.profile, "Machine profile: a built-in name or a profile file")
+      ->capture_default_str();
+  program_cmd->add_option("--sheet", program_args.sheet, "Only this sheet (1-based)")->check(CLI::PositiveNumber);
+  program_cmd->add_option("--offset", program_args.offset_mm,
+                          "Where the sheet lies: X,Y mm from the machine's origin corner")
+      ->delimiter(',')->expected(2);
+  program_cmd->add_flag("--keep-order", program_args.keep_order,
+                        "Cut in the layout's order (still insides first) instead of minimizing travel");
+  program_cmd->add_flag("--merge-shared", program_args.merge_shared,
+                        "Cut edges shared by touching parts once (parts laid out with --spacing 0)");
+  program_cmd->add_flag("-q,--quiet", program_args.quiet, "Print only errors");
+
+  std::string profiles_show;
+  CLI::App* profiles_cmd = app.add_subcommand("profiles", "List the built-in machine profiles");
+  profiles_cmd->add_option("--show", profiles_show, "Print this profile as a profile file (JSON)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -264,6 +340,8 @@ int main(int argc, char** argv) {
     if (*plan_cmd) return run_plan(plan_args);
     if (*layout_cmd) return run_layout(layout_args, layout_quiet);
     if (*make_cmd) return run_make(make_plan_args, make_layout_args);
+    if (*program_cmd) return run_program(program_args);
+    if (*profiles_cmd) return run_profiles(profiles_show);
   } catch (const Error& e) {
     std::cerr << "crdbrd: error: " << e.what() << "\n";
     return e.exit_code();

@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <system_error>
 
 #include "crdbrd/layout/render.hpp"
@@ -99,6 +101,101 @@ std::string summary_to_json(const Layout& layout, const LayoutSummary& s) {
   j["nesting"] = {{"seconds", std::round(layout.nest_seconds * 100) / 100},
                   {"evaluations", layout.nest_evaluations}};
   return j.dump(1) + "\n";
+}
+
+namespace {
+
+/// Reading layout.json: every failure names the file and the field.
+struct LayoutReader {
+  std::string name;
+  [[noreturn]] void fail(const std::string& where, const std::string& what) const {
+    throw Error(ExitCode::bad_format, name + ": " + where + ": " + what +
+                                          "; the job folder may be damaged: re-run `crdbrd layout`");
+  }
+  const json& at(const json& j, const char* key, const std::string& where) const {
+    if (!j.is_object() || !j.contains(key)) fail(where, std::string("missing \"") + key + "\"");
+    return j[key];
+  }
+  double num(const json& j, const std::string& where) const {
+    if (!j.is_number()) fail(where, "expected a number");
+    const double v = j.get<double>();
+    if (!std::isfinite(v)) fail(where, "not a finite number");
+    return v;
+  }
+};
+
+}  // namespace
+
+Layout layout_from_json(const std::string& text, const std::string& name) {
+  const LayoutReader r{name};
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    r.fail("JSON", e.what());
+  }
+  if (r.at(j, "format", "top level") != "crdbrd.layout") r.fail("format", "expected \"crdbrd.layout\"");
+  if (r.at(j, "version", "top level") != 1) r.fail("version", "this crdbrd reads version 1");
+  if (r.at(j, "units", "top level") != "mm") r.fail("units", "expected \"mm\"");
+  Layout lay;
+  if (j.contains("design") && j["design"].is_string()) lay.design_name = j["design"];
+  if (j.contains("thickness")) lay.thickness_mm = r.num(j["thickness"], "thickness");
+  if (j.contains("options") && j["options"].contains("sheet")) {
+    const json& sh = j["options"]["sheet"];
+    if (sh.contains("name") && sh["name"].is_string()) lay.options.sheet.name = sh["name"];
+    lay.options.sheet.width_mm = r.num(r.at(sh, "width", "options.sheet"), "options.sheet.width");
+    lay.options.sheet.height_mm = r.num(r.at(sh, "height", "options.sheet"), "options.sheet.height");
+  }
+  const json& sheets = r.at(j, "sheets", "top level");
+  if (!sheets.is_array()) r.fail("sheets", "expected an array");
+  for (std::size_t i = 0; i < sheets.size(); ++i) {
+    const std::string w = "sheets[" + std::to_string(i) + "]";
+    const json& sj = sheets[i];
+    Sheet s;
+    s.width_mm = r.num(r.at(sj, "width", w), w + ".width");
+    s.height_mm = r.num(r.at(sj, "height", w), w + ".height");
+    if (!(s.width_mm > 0 && s.height_mm > 0)) r.fail(w, "the sheet size must be positive");
+    if (sj.contains("parts_area")) s.parts_area_mm2 = r.num(sj["parts_area"], w + ".parts_area");
+    const json& paths = r.at(sj, "paths", w);
+    for (Operation op : kOperations) {
+      const std::string wo = w + ".paths." + operation_name(op);
+      if (!paths.contains(operation_name(op))) continue;
+      const json& list = paths[operation_name(op)];
+      if (!list.is_array()) r.fail(wo, "expected an array");
+      for (std::size_t k = 0; k < list.size(); ++k) {
+        const std::string wp = wo + "[" + std::to_string(k) + "]";
+        SheetPath p;
+        p.operation = op;
+        const json& piece = r.at(list[k], "piece", wp);
+        if (!piece.is_number_integer()) r.fail(wp + ".piece", "expected an id");
+        p.piece_id = piece;
+        const json& closed = r.at(list[k], "closed", wp);
+        if (!closed.is_boolean()) r.fail(wp + ".closed", "expected true or false");
+        p.line.closed = closed;
+        const json& pts = r.at(list[k], "points", wp);
+        if (!pts.is_array() || pts.size() < 2) r.fail(wp + ".points", "expected at least two points");
+        for (const json& q : pts) {
+          if (!q.is_array() || q.size() != 2) r.fail(wp + ".points", "expected [x, y] pairs");
+          p.line.points.push_back({r.num(q[0], wp + ".points"), r.num(q[1], wp + ".points")});
+        }
+        s.paths.push_back(std::move(p));
+      }
+    }
+    lay.sheets.push_back(std::move(s));
+  }
+  if (lay.sheets.empty()) r.fail("sheets", "the layout has no sheet");
+  return lay;
+}
+
+Layout read_layout(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    throw Error(ExitCode::file_unreadable,
+                path + ": cannot open the layout; give a job folder written by `crdbrd layout` or `crdbrd make`");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (ss.str().empty()) throw Error(ExitCode::file_unreadable, path + ": the layout is empty; re-run `crdbrd layout`");
+  return layout_from_json(ss.str(), path);
 }
 
 void write_job(const Layout& layout, const Design& design, const std::string& dir) {

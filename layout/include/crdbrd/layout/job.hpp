@@ -13,6 +13,13 @@ namespace crdbrd::layout {
 std::string layout_to_json(const Layout& layout);
 std::string summary_to_json(const Layout& layout, const LayoutSummary& summary);
 
+/// Reads a job's layout.json back: the sheets with their paths, the sheet size, the design name
+/// and the thickness (tiles and placements are not read: machines need only the paths).
+/// Throws Error(file_unreadable) for a missing or empty file, Error(bad_format) naming the file
+/// and the field for anything malformed.
+Layout read_layout(const std::string& layout_json_path);
+Layout layout_from_json(const std::string& text, const std::string& name);
+
 /// Creates `dir` if needed and writes every file of the job. Throws Error(write_failed).
 void write_job(const Layout& layout, const Design& design, const std::string& dir);
 

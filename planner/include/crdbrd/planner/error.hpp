@@ -18,6 +18,7 @@ enum class ExitCode : int {
   write_failed = 7,   ///< an output file could not be written
   bad_design = 8,     ///< a design file is malformed
   layout_failed = 9,  ///< the parts cannot be laid out (a part larger than the sheet)
+  program_refused = 10,  ///< a program would leave the machine's bed or exceed its power cap
 };
 
 /// An error a user can act on: the message says the file, the problem and the fix.

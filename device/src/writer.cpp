@@ -1,0 +1,103 @@
+// G-code (GRBL 1.1 laser mode) and HPGL from one move stream.
+#include "crdbrd/device/writer.hpp"
+
+#include <cmath>
+
+#include "number_format.hpp"
+
+namespace crdbrd::device {
+
+using detail::format_number;
+using layout::Operation;
+
+std::string to_gcode(const MachineProgram& prog) {
+  const MachineProfile& p = prog.profile;
+  std::string g;
+  auto line = [&](const std::string& l) { g += l, g += '\n'; };
+  line("; crdbrd " + detail::comment_text(prog.title));
+  line("; profile " + detail::comment_text(p.name) + ", " + format_number(p.bed_width_mm, 1) + " x " +
+       format_number(p.bed_height_mm, 1) + " mm bed, max S " + format_number(p.max_s, 1));
+  line("; cut " + format_number(prog.cut_mm / 1000, 2) + " m, travel " + format_number(prog.travel_mm / 1000, 2) +
+       " m, about " + format_number(prog.estimated_s / 60, 1) + " min");
+  line("G21 G90 G94");
+  line("M4 S0");
+  bool air = false;
+  bool cutting = false;
+  int op_now = -1;
+  double f_now = -1, s_now = -1;
+  for (const Move& m : prog.moves) {
+    std::string xy = "X";
+    xy += format_number(m.to.x);
+    xy += " Y";
+    xy += format_number(m.to.y);
+    if (!m.cut) {
+      line("G0 " + xy);
+      cutting = false;
+      continue;
+    }
+    const OperationSettings& os = p.op(m.operation);
+    if (static_cast<int>(m.operation) != op_now) {
+      op_now = static_cast<int>(m.operation);
+      line(std::string("; ") + layout::operation_name(m.operation));
+      if (os.air_assist != air) {
+        air = os.air_assist;
+        line(air ? "M8" : "M9");
+      }
+    }
+    std::string l = (cutting ? "" : "G1 ") + xy;
+    cutting = true;
+    const double f = os.speed_mm_min;
+    const double s = std::min(p.max_s, os.power_percent / 100.0 * p.max_s);
+    if (f != f_now) l += " F" + format_number(f, 1), f_now = f;
+    if (s != s_now) l += " S" + format_number(s, 1), s_now = s;
+    line(l);
+  }
+  if (air) line("M9");
+  line("M5");
+  return g;
+}
+
+std::string to_hpgl(const MachineProgram& prog) {
+  const MachineProfile& p = prog.profile;
+  std::string h;
+  auto unit = [&](double mm) { return std::to_string(std::lround(mm * p.units_per_mm)); };
+  auto xy = [&](Vec2 v) { return unit(v.x) + "," + unit(v.y); };
+  h += "IN;\n";
+  int pen = -1, vs = -1, fs = -1;
+  std::string pd;  // the open PD command
+  int pd_points = 0;
+  auto close_pd = [&] {
+    if (pd.empty()) return;
+    h += pd + ";\n";
+    pd.clear(), pd_points = 0;
+  };
+  for (const Move& m : prog.moves) {
+    if (!m.cut) {
+      close_pd();
+      h += "PU" + xy(m.to) + ";\n";
+      continue;
+    }
+    const OperationSettings& os = p.op(m.operation);
+    const int v = std::max(1, static_cast<int>(std::lround(os.speed_mm_min / 600.0)));
+    if (os.pen != pen || v != vs || (os.force > 0 && os.force != fs)) {
+      close_pd();
+      if (os.pen != pen) h += "SP" + std::to_string(os.pen) + ";\n", pen = os.pen;
+      if (v != vs) h += "VS" + std::to_string(v) + ";\n", vs = v;
+      if (os.force > 0 && os.force != fs) h += "FS" + std::to_string(os.force) + ";\n", fs = os.force;
+    }
+    // Short commands: a small plotter buffer never holds half of one for long.
+    if (pd_points == 16) close_pd();
+    pd += pd.empty() ? "PD" : ",";
+    pd += xy(m.to);
+    ++pd_points;
+  }
+  close_pd();
+  h += "PU;SP0;\n";
+  return h;
+}
+
+std::string program_text(const MachineProgram& prog) {
+  return prog.profile.kind == MachineKind::grbl_laser ? to_gcode(prog) : to_hpgl(prog);
+}
+
+}  // namespace crdbrd::device

@@ -1,0 +1,1 @@
+# crdbrd::sim — simulated GRBL laser and HPGL plotter, over a pseudo-terminal or TCP.
