@@ -15,9 +15,10 @@ function(crdbrd_library name)
   crdbrd_warnings(crdbrd_${name})
 endfunction()
 
-# crdbrd_test(NAME SOURCES... LIBS ...): a GoogleTest binary registered with CTest.
+# crdbrd_test(NAME SOURCES... LIBS ... [FIXTURES name]): a GoogleTest binary registered with
+# CTest; FIXTURES names a CTest fixture every one of its tests requires.
 function(crdbrd_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "FIXTURES" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   crdbrd_warnings(${name})
@@ -26,6 +27,10 @@ function(crdbrd_test name)
   target_compile_definitions(${name} PRIVATE CRDBRD_TEST_DATA_DEFAULT="${CRDBRD_TEST_DATA}"
                                              CRDBRD_BIN_DEFAULT="$<TARGET_FILE:crdbrd>")
   add_dependencies(${name} crdbrd)
+  set(extra "")
+  if(T_FIXTURES)
+    set(extra FIXTURES_REQUIRED ${T_FIXTURES})
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "CRDBRD_TEST_DATA=${CRDBRD_TEST_DATA}\;CRDBRD_BIN=$<TARGET_FILE:crdbrd>")
+    PROPERTIES ENVIRONMENT "CRDBRD_TEST_DATA=${CRDBRD_TEST_DATA}\;CRDBRD_BIN=$<TARGET_FILE:crdbrd>" ${extra})
 endfunction()

@@ -2,6 +2,7 @@
 # Installs everything crdbrd needs to build and test on Debian 12, from Debian's archive only.
 # Safe to run again. Needs root (or sudo).
 set -euo pipefail
+cd "$(dirname "$0")/.."
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 PACKAGES=(
@@ -19,7 +20,11 @@ PACKAGES=(
   librsvg2-bin python3-ezdxf poppler-utils  # tests read the SVG, DXF and PDF back with real readers
   libbenchmark-dev                     # bench target
   libnest2d-dev libnlopt-cxx-dev       # bench: libnest2d, the nester we compare against
+  hp2xx                                # tests read the HPGL programs back with an independent reader
 )
+# The G-code programs are read back by cncjs' gcode-toolpath (npm) in the tests: Node.js and npm
+# from Debian unless a Node.js is already there.
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then PACKAGES+=(nodejs npm); fi
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -30,4 +35,9 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
 else
   echo "setup: all packages present"
+fi
+# The tests' G-code reader, pinned by tests/device/gcode/package-lock.json.
+if [ ! -d tests/device/gcode/node_modules/gcode-toolpath ]; then
+  echo "setup: npm ci in tests/device/gcode (gcode-toolpath)"
+  npm ci --prefix tests/device/gcode --no-audit --no-fund --loglevel=error
 fi
