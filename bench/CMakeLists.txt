@@ -24,3 +24,9 @@ if(TARGET crdbrd_nesting_check)
 else()
   message(STATUS "CRDBRD_BUILD_TESTS is off: the nesting benchmarks are not built")
 endif()
+
+# Cut order: travel optimized vs the layout's order, on the five test meshes' jobs.
+add_executable(crdbrd_bench_toolpath bench_toolpath.cpp)
+target_link_libraries(crdbrd_bench_toolpath PRIVATE crdbrd::device crdbrd::layout crdbrd::planner)
+target_compile_definitions(crdbrd_bench_toolpath PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
+crdbrd_warnings(crdbrd_bench_toolpath)
