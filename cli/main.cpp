@@ -17,6 +17,7 @@
 #include "crdbrd/planner/mesh.hpp"
 #include "crdbrd/planner/planner.hpp"
 #include "crdbrd/planner/sampling.hpp"
+#include "simulate.hpp"
 
 namespace {
 
@@ -330,6 +331,8 @@ int main(int argc, char** argv) {
   std::string profiles_show;
   CLI::App* profiles_cmd = app.add_subcommand("profiles", "List the built-in machine profiles");
   profiles_cmd->add_option("--show", profiles_show, "Print this profile as a profile file (JSON)");
+  cli::SimulateArgs simulate_args;
+  CLI::App* simulate_cmd = cli::add_simulate_command(app, simulate_args);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -342,6 +345,7 @@ int main(int argc, char** argv) {
     if (*make_cmd) return run_make(make_plan_args, make_layout_args);
     if (*program_cmd) return run_program(program_args);
     if (*profiles_cmd) return run_profiles(profiles_show);
+    if (*simulate_cmd) return cli::run_simulate(simulate_args);
   } catch (const Error& e) {
     std::cerr << "crdbrd: error: " << e.what() << "\n";
     return e.exit_code();

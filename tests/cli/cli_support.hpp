@@ -70,6 +70,28 @@ class CliTest : public ::testing::Test {
     return r;
   }
 
+  /// A test mesh from $CRDBRD_TEST_DATA (else the build's).
+  static std::string mesh(const char* name) {
+    const char* d = std::getenv("CRDBRD_TEST_DATA");
+    return (fs::path(d && *d ? d : CRDBRD_TEST_DATA_DEFAULT) / name).string();
+  }
+
+  /// The elephant made into a job on one 600 x 400 sheet (grid 4, 1 s of nesting), once per test.
+  std::string elephant_job() {
+    const fs::path j = dir_ / "job";
+    if (!fs::exists(j / "layout.json")) {
+      const Result r = run("make " + shell_quote(mesh("elephant.off")) +
+                           " --grid 4 --sheet 600x400 --nest-time 1 -q -o " + shell_quote(j.string()));
+      EXPECT_EQ(r.exit_code, 0) << r.err;
+    }
+    return j.string();
+  }
+
+  void expect_error(const Result& r, int code, const std::string& phrase) {
+    EXPECT_EQ(r.exit_code, code) << r.err;
+    EXPECT_NE(r.err.find(phrase), std::string::npos) << "expected \"" << phrase << "\" in: " << r.err;
+  }
+
   std::string bin_;
   fs::path dir_;
 };

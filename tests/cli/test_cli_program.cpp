@@ -19,28 +19,7 @@ using cli_support::slurp;
 
 constexpr int kUsage = 2, kFileUnreadable = 3, kBadFormat = 4, kProgramRefused = 10;
 
-std::string mesh(const char* name) {
-  const char* d = std::getenv("CRDBRD_TEST_DATA");
-  return (fs::path(d && *d ? d : CRDBRD_TEST_DATA_DEFAULT) / name).string();
-}
-
-class CliProgram : public cli_support::CliTest {
- protected:
-  /// The elephant made into a job on one 600 x 400 sheet, once per test.
-  std::string job() {
-    const fs::path j = dir_ / "job";
-    if (!fs::exists(j / "layout.json")) {
-      const Result r = run("make " + shell_quote(mesh("elephant.off")) +
-                           " --grid 4 --sheet 600x400 --nest-time 1 -q -o " + shell_quote(j.string()));
-      EXPECT_EQ(r.exit_code, 0) << r.err;
-    }
-    return j.string();
-  }
-  void expect_error(const Result& r, int code, const std::string& phrase) {
-    EXPECT_EQ(r.exit_code, code) << r.err;
-    EXPECT_NE(r.err.find(phrase), std::string::npos) << "expected \"" << phrase << "\" in: " << r.err;
-  }
-};
+using CliProgram = cli_support::CliTest;
 
 TEST_F(CliProgram, ListsAndShowsTheBuiltInProfiles) {
   const Result r = run("profiles");
@@ -56,7 +35,7 @@ TEST_F(CliProgram, ListsAndShowsTheBuiltInProfiles) {
 }
 
 TEST_F(CliProgram, WritesAProgramPerSheetWithItsEstimate) {
-  const std::string j = job();
+  const std::string j = elephant_job();
   for (const char* profile : {"grbl-co2-600", "hpgl-vinyl-600"}) {
     const Result r = run("program " + shell_quote(j) + " --profile " + profile);
     ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -80,7 +59,7 @@ TEST_F(CliProgram, BadJobsAndProfilesAreClearErrors) {
   write("damaged/layout.json", R"({"format":"crdbrd.layout","version":1,"units":"mm","sheets":[{"width":600}]})");
   expect_error(run("program " + shell_quote((dir_ / "damaged").string())), kBadFormat, "sheets[0]");
 
-  const std::string j = job();
+  const std::string j = elephant_job();
   expect_error(run("program " + shell_quote(j) + " --profile laser-9000"), kUsage, "unknown profile");
   expect_error(run("program " + shell_quote(j) + " --profile " + shell_quote((dir_ / "no.json").string())),
                kFileUnreadable, "no such profile file");

@@ -10,7 +10,7 @@ set_tests_properties(device_make_job PROPERTIES FIXTURES_SETUP device_job)
 file(GLOB DEVICE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${DEVICE_TESTS})
   get_filename_component(name ${src} NAME_WE)
-  crdbrd_test(device_${name} SOURCES ${src} LIBS crdbrd::device crdbrd::layout crdbrd::planner
+  crdbrd_test(device_${name} SOURCES ${src} LIBS crdbrd::device crdbrd::sim crdbrd::layout crdbrd::planner
               nlohmann_json::nlohmann_json FIXTURES device_job)
   target_include_directories(device_${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests/planner
                                                     ${CMAKE_SOURCE_DIR}/tests/layout)

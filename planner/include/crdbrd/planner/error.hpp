@@ -19,6 +19,7 @@ enum class ExitCode : int {
   bad_design = 8,     ///< a design file is malformed
   layout_failed = 9,  ///< the parts cannot be laid out (a part larger than the sheet)
   program_refused = 10,  ///< a program would leave the machine's bed or exceed its power cap
+  machine_error = 11,    ///< the machine (or its simulator) reported an error or alarm, or stalled
 };
 
 /// An error a user can act on: the message says the file, the problem and the fix.

@@ -1,0 +1,30 @@
+#pragma once
+// `crdbrd simulate grbl|hpgl`: a simulated machine for senders and tests, or a dry run of a
+// program file on it.
+#include <CLI/CLI.hpp>
+
+#include <string>
+
+namespace crdbrd::cli {
+
+struct SimulateArgs {
+  std::string machine;             // grbl | hpgl
+  std::string profile;             // default: the kind's built-in
+  std::string program;             // dry run of this file instead of serving a port
+  bool tcp = false;
+  int tcp_port = 0;
+  std::string link;
+  int baud = 0;
+  double time_scale = 1;
+  long long drop_after = 0;
+  double reopen_after_s = -1;
+  std::string reply;               // LINE:ANSWER
+  std::string stall;               // LINE[:SECONDS]
+  std::string trace_dir = ".";
+  bool quiet = false;
+};
+
+CLI::App* add_simulate_command(CLI::App& app, SimulateArgs& a);
+int run_simulate(const SimulateArgs& a);
+
+}  // namespace crdbrd::cli
