@@ -242,6 +242,8 @@ struct ProgramArgs {
   std::vector<double> offset_mm{0, 0};
   bool keep_order = false;
   bool merge_shared = false;
+  double blade_offset_mm = -1;  // < 0: the profile's
+  double overcut_mm = -1;
   bool quiet = false;
 };
 
@@ -254,7 +256,14 @@ std::string duration(double s) {
 }
 
 int run_program(const ProgramArgs& a) {
-  const device::MachineProfile profile = device::find_profile(a.profile);
+  device::MachineProfile profile = device::find_profile(a.profile);
+  if (a.blade_offset_mm >= 0 || a.overcut_mm >= 0) {
+    if (profile.kind != device::MachineKind::hpgl_plotter)
+      throw Error(ExitCode::usage, "--blade-offset and --overcut are for cut plotters; profile " + profile.name +
+                                       " is a " + device::machine_kind_name(profile.kind));
+    if (a.blade_offset_mm >= 0) profile.blade_offset_mm = a.blade_offset_mm;
+    if (a.overcut_mm >= 0) profile.overcut_mm = a.overcut_mm;
+  }
   device::ProgramOptions o;
   o.sheet_offset_mm = {a.offset_mm.at(0), a.offset_mm.at(1)};
   o.toolpath.optimize = !a.keep_order;
@@ -326,6 +335,12 @@ int main(int argc, char** argv) {
                         "Cut in the layout's order (still insides first) instead of minimizing travel");
   program_cmd->add_flag("--merge-shared", program_args.merge_shared,
                         "Cut edges shared by touching parts once (parts laid out with --spacing 0)");
+  program_cmd->add_option("--blade-offset", program_args.blade_offset_mm,
+                          "Cut plotters: drag-knife blade offset in mm (0: no compensation; default: the profile's)")
+      ->check(CLI::Range(0.0, 5.0));
+  program_cmd->add_option("--overcut", program_args.overcut_mm,
+                          "Cut plotters: run closed contours on past their start by this many mm (default: the profile's)")
+      ->check(CLI::Range(0.0, 20.0));
   program_cmd->add_flag("-q,--quiet", program_args.quiet, "Print only errors");
 
   std::string profiles_show;

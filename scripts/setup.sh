@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs everything crdbrd needs to build and test on Debian 12, from Debian's archive only.
+# Installs everything crdbrd needs to build and test on Debian 12: Debian packages, and the tests'
+# G-code reader from the npm registry.
 # Safe to run again. Needs root (or sudo).
 set -euo pipefail
 cd "$(dirname "$0")/.."

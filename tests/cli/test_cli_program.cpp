@@ -49,6 +49,12 @@ TEST_F(CliProgram, WritesAProgramPerSheetWithItsEstimate) {
   }
   EXPECT_EQ(slurp(fs::path(j) / "sheet-1.gcode").rfind("; crdbrd", 0), 0u);
   EXPECT_EQ(slurp(fs::path(j) / "sheet-1.hpgl").rfind("IN;", 0), 0u);
+  // --blade-offset and --overcut change the knife's path: more cut length than without.
+  ASSERT_EQ(run("program " + shell_quote(j) + " --profile hpgl-vinyl-600 --blade-offset 0 --overcut 0 -q").exit_code, 0);
+  const double plain = nlohmann::json::parse(slurp(fs::path(j) / "program.json"))["sheets"][0]["cut_mm"];
+  ASSERT_EQ(run("program " + shell_quote(j) + " --profile hpgl-vinyl-600 --blade-offset 0.5 --overcut 2 -q").exit_code, 0);
+  const double knife = nlohmann::json::parse(slurp(fs::path(j) / "program.json"))["sheets"][0]["cut_mm"];
+  EXPECT_GT(knife, plain + 2 * 10);
 }
 
 TEST_F(CliProgram, BadJobsAndProfilesAreClearErrors) {
@@ -78,6 +84,8 @@ TEST_F(CliProgram, BadJobsAndProfilesAreClearErrors) {
                "leaves the bed");
   expect_error(run("program " + shell_quote(j) + " --sheet 7"), kUsage, "sheets 1 to 1");
   expect_error(run("program " + shell_quote(j) + " --offset 3"), kUsage, "offset");
+  expect_error(run("program " + shell_quote(j) + " --profile grbl-co2-600 --blade-offset 0.3"), kUsage, "cut plotters");
+  expect_error(run("program " + shell_quote(j) + " --profile hpgl-vinyl-600 --blade-offset 9"), kUsage, "blade-offset");
   // A refused program leaves no program behind.
   EXPECT_FALSE(fs::exists(fs::path(j) / "program.json"));
 }
