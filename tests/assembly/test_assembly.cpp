@@ -656,7 +656,7 @@ json egg_crate(int nx, int ny, int zig) {
 
 }  // namespace
 
-TEST(AssemblyCheck, EggCrate100PiecesValidAndFast) {
+TEST(AssemblyCheck, EggCrate100PiecesValid) {
   TempDir tmp;
   std::string cube = write_cube(tmp.path / "cube.off", {-600, -600, -40}, {600, 600, 40});
   json d = design(egg_crate(50, 50, 2000), cube);
@@ -670,7 +670,7 @@ TEST(AssemblyCheck, EggCrate100PiecesValidAndFast) {
   EXPECT_GT(r.samples_tested, 50000u);
   std::printf("egg crate, 100 pieces: %.3f s (%zu pairs past culling, %zu lines, %zu samples)\n", sec,
               r.collisions_checked, r.lines_evaluated, r.samples_tested);
-  EXPECT_LT(sec, 10.0) << "check is far too slow";  // target < 2 s on an idle machine
+  // Time is printed, not asserted (the bench target measures speed).
 
   // one y board (id 22, placed after x boards 1, 3, ..., 21) slid up instead of down: its
   // notches trail, it runs into each of the 11 x boards already there

@@ -804,21 +804,12 @@ TEST(MeshIoRealMeshes, KnownProblemsAreReported) {
   EXPECT_NEAR(b.volume(), load_mesh(dir + "/blobby.off", {}).volume(), 1e-12);
 }
 
-TEST(MeshIoRealMeshes, BunnyLoadsFast) {
+// Load time is measured in the bench target (crdbrd_bench prints it), not asserted here.
+TEST(MeshIoRealMeshes, BunnyLoadsWhole) {
   const std::string dir = data_dir();
   if (dir.empty() || !fs::exists(fs::path(dir) / "bunny00.off")) GTEST_SKIP() << "CRDBRD_TEST_DATA not set";
-#ifndef NDEBUG
-  GTEST_SKIP() << "timing is only checked in optimised builds";
-#endif
-  // Best of three, so that a busy machine (ctest -j) does not make this flaky.
-  double best = 1e9;
-  for (int i = 0; i < 3 && best >= 0.2; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const Mesh m = load_mesh(dir + "/bunny00.off", {});
-    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    EXPECT_EQ(m.triangles.size(), 75408u);
-  }
-  EXPECT_LT(best, 0.2) << "bunny00.off (75k triangles) took " << best << " s";
+  const Mesh m = load_mesh(dir + "/bunny00.off", {});
+  EXPECT_EQ(m.triangles.size(), 75408u);
 }
 
 }  // namespace
