@@ -7,6 +7,7 @@
 // the master, which sets the slave's termios, so no echo, no CR/LF translation, 8 bits.
 #include "endpoint.hpp"
 
+#include <algorithm>
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
@@ -67,13 +68,14 @@ class PtyEndpoint : public Endpoint {
     if ((p.revents & POLLHUP) && !(p.revents & POLLIN)) connected_ = false;
   }
 
-  void read_available(std::string& into) override {
+  void read_available(std::string& into, std::size_t max_bytes) override {
     if (master_ < 0 || !connected_) return;
     char buf[4096];
-    for (;;) {
-      const ssize_t n = ::read(master_, buf, sizeof buf);
+    for (std::size_t left = max_bytes; left > 0;) {
+      const ssize_t n = ::read(master_, buf, std::min(sizeof buf, left));
       if (n > 0) {
         into.append(buf, static_cast<std::size_t>(n));
+        left -= static_cast<std::size_t>(n);
         continue;
       }
       if (n < 0 && errno == EINTR) continue;
@@ -189,13 +191,14 @@ class TcpEndpoint : public Endpoint {
     }
   }
 
-  void read_available(std::string& into) override {
+  void read_available(std::string& into, std::size_t max_bytes) override {
     if (client_ < 0) return;
     char buf[4096];
-    for (;;) {
-      const ssize_t n = ::recv(client_, buf, sizeof buf, 0);
+    for (std::size_t left = max_bytes; left > 0;) {
+      const ssize_t n = ::recv(client_, buf, std::min(sizeof buf, left), 0);
       if (n > 0) {
         into.append(buf, static_cast<std::size_t>(n));
+        left -= static_cast<std::size_t>(n);
         continue;
       }
       if (n < 0 && errno == EINTR) continue;

@@ -14,7 +14,8 @@ class Endpoint {
   /// sleeps (a pty's master reports POLLHUP continuously then).
   virtual void wait(int timeout_ms) = 0;
   /// Appends what the peer sent (non-blocking); notices a peer leaving.
-  virtual void read_available(std::string& into) = 0;
+  /// Appends what the kernel holds, at most `max_bytes` (the rest stays there, as in a UART).
+  virtual void read_available(std::string& into, std::size_t max_bytes) = 0;
   /// Writes what it can now; returns the number of bytes taken.
   virtual std::size_t write_some(std::string_view bytes) = 0;
   virtual bool connected() const = 0;

@@ -7,6 +7,7 @@
 #include <cassert>
 #include <csignal>
 #include <deque>
+#include <limits>
 
 #include "endpoint.hpp"
 
@@ -120,6 +121,8 @@ void Host::loop() {
   std::string outbound;
   double wire_free_at = 0;   // when the inbound line has sent its last queued byte
   double out_budget = 0;     // bytes the outbound line may carry now
+  double in_budget = 0;      // bytes the inbound line may carry now
+  auto in_last = Clock::now();
   std::int64_t received = 0;
   bool dropped = false;
   std::optional<Clock::time_point> reopen_at;
@@ -166,8 +169,20 @@ void Host::loop() {
       }
       was_connected = true;
     }
+    // With a baud rate, bytes leave the kernel only as fast as the line carries them: what the
+    // sender wrote ahead waits there, as in a UART's transmit queue, so XOFF stops it in time;
+    // what arrives still arrives whether or not the core has room.
     std::string got;
-    endpoint_->read_available(got);
+    std::size_t max_read = std::numeric_limits<std::size_t>::max();
+    if (baud > 0) {
+      const auto now_in = Clock::now();
+      in_budget = std::min(in_budget + std::chrono::duration<double>(now_in - in_last).count() * baud / 10.0,
+                           std::max(16.0, baud / 10.0 * 0.02));
+      in_last = now_in;
+      max_read = static_cast<std::size_t>(in_budget);
+    }
+    endpoint_->read_available(got, max_read);
+    if (baud > 0) in_budget -= static_cast<double>(got.size());
     if (was_connected && !endpoint_->connected()) {
       host_event("disconnect");
       outbound.clear();

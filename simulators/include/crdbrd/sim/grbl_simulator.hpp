@@ -32,6 +32,9 @@
 ///   `$` `$$` `$#` `$N=V` `$I` `$G` `$C` `$X` `$H`. Other G/M codes answer error:20.
 /// - Line numbers (Segment::line, LineFault::line) count every complete line received since
 ///   power-on, empty and `$` lines included; a soft reset does not restart them.
+/// - Laser: the beam is on for G1/G2/G3 with M3 or M4 and S > 0 ($32=1; with $32=0 also for G0);
+///   power = S clamped to [$31, $30]. M4 is recorded as `dynamic` but burns like M3 (constant
+///   speed). `$N=V` and `$$` need Idle or Alarm (error:8 otherwise); `$C` needs Idle.
 #include <array>
 #include <cstdint>
 #include <deque>
@@ -57,7 +60,7 @@ struct GrblOptions {
   std::map<int, double> settings;
 };
 
-/// Parser state ($G) and the real-time state, for tests and status.
+/// The real-time state, as in the status report.
 enum class GrblState { idle, run, hold, alarm, check };
 
 class GrblSimulator : public MachineCore {
@@ -89,7 +92,11 @@ class GrblSimulator : public MachineCore {
   /// Bytes in the RX buffer.
   int rx_fill() const { return static_cast<int>(rx_.size()); }
   double setting(int n) const;
-  /// The status report the machine would send now, without the framing CR LF.
+  /// The status report the machine would send now, without the framing CR LF:
+  /// `<State|MPos:x,y,z|FS:feed,S>` (WPos instead of MPos when $10 bit 0 is clear — no work
+  /// offsets, so the same numbers), with `|Bf:free blocks,free RX bytes` before FS when $10
+  /// bit 1 (value 2) is set. feed is the current speed (mm/min, 0 when stopped); S the running
+  /// block's power, or the programmed S while M3/M4 is on. No WCO / Ov / Pn fields.
   std::string status_report() const;
 
  private:
@@ -103,7 +110,7 @@ class GrblSimulator : public MachineCore {
     std::int64_t line = 0;
   };
   struct Modal {
-    int motion = 0;          // 0 or 1 (G0/G1)
+    int motion = 0;          // 0-3 (G0 G1 G2 G3)
     int plane = 17;
     bool inches = false;     // G20
     bool relative = false;   // G91

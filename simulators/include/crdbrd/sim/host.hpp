@@ -7,6 +7,10 @@
 /// Threading: start() opens the endpoint (so device_path()/tcp_port() are valid when it
 /// returns) and starts the thread; every other member may be called from any thread.
 /// Errors: start() throws crdbrd::Error(write_failed) when the endpoint cannot be made.
+/// pty: the port is raw (cfmakeraw); a sender opening it is a connect (GRBL: reset and banner),
+/// closing it a disconnect — noticed within ~10 ms, so a close and reopen faster than that is
+/// one connection. While nobody has it open the machine keeps running and its replies are lost.
+/// TCP: one client at a time; the next one is accepted after the first leaves.
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
