@@ -183,6 +183,37 @@ MachineProgram build_program(const layout::Sheet& sheet, const MachineProfile& p
   return prog;
 }
 
+MachineProgram resume_from(const MachineProgram& prog, int stroke) {
+  MachineProgram r = prog;
+  r.moves.clear();
+  r.cut_mm = r.travel_mm = 0;
+  std::size_t first = prog.moves.size();
+  for (std::size_t i = 0; i < prog.moves.size(); ++i)
+    if (prog.moves[i].cut && prog.moves[i].stroke >= stroke) {
+      first = i;
+      break;
+    }
+  if (first == prog.moves.size()) {  // nothing left to cut: just go home
+    r.moves.push_back({false, {0, 0}, layout::Operation::cut_outer, -1});
+    r.estimated_s = estimate_seconds(r);
+    return r;
+  }
+  // The cut's start is where the move before it ended.
+  const Vec2 start = first > 0 ? prog.moves[first - 1].to : Vec2{0, 0};
+  r.moves.push_back({false, start, prog.moves[first].operation, -1});
+  Vec2 at = start;
+  for (std::size_t i = first; i < prog.moves.size(); ++i) {
+    const Move& m = prog.moves[i];
+    (m.cut ? r.cut_mm : r.travel_mm) += norm(m.to - at);
+    at = m.to;
+    r.moves.push_back(m);
+  }
+  r.travel_mm += norm(start);
+  r.title = prog.title + ", resumed at contour " + std::to_string(stroke + 1);
+  r.estimated_s = estimate_seconds(r);
+  return r;
+}
+
 double estimate_seconds(const MachineProgram& prog) {
   const MachineProfile& p = prog.profile;
   struct Block {

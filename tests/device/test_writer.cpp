@@ -211,3 +211,60 @@ TEST(RealJob, HpglReadByHp2xxIsTheLayout) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ProgramLines, EveryMoveHasItsLineAndResumeStartsAtAContour) {
+  const MachineProfile p = find_profile("grbl-diode-400");
+  const MachineProgram prog = build_program(mixed_sheet(), p);
+  const ProgramText t = gcode_text(prog);
+  EXPECT_EQ(t.text, to_gcode(prog));
+  std::size_t lines = 0;
+  for (char c : t.text) lines += c == '\n';
+  ASSERT_EQ(t.line_move.size(), lines);
+  // Each move appears on exactly one line, in order.
+  int last = -1;
+  for (int m : t.line_move) {
+    if (m < 0) continue;
+    EXPECT_EQ(m, last + 1);
+    last = m;
+  }
+  EXPECT_EQ(last + 1, static_cast<int>(prog.moves.size()));
+  const ProgramText h = hpgl_text(prog);
+  std::size_t hl = 0;
+  for (char c : h.text) hl += c == '\n';
+  EXPECT_EQ(h.line_move.size(), hl);
+
+  // Resuming at contour 2: travel there with the beam off, then exactly the moves from there on.
+  const int strokes = static_cast<int>(prog.toolpath.strokes.size());
+  ASSERT_GE(strokes, 3);
+  const MachineProgram r = resume_from(prog, 2);
+  ASSERT_FALSE(r.moves.empty());
+  EXPECT_FALSE(r.moves.front().cut);
+  std::vector<Seg> want, got;
+  Vec2 at{0, 0};
+  for (const Move& m : prog.moves) {
+    if (m.cut && m.stroke >= 2) want.push_back({{at.x, at.y}, {m.to.x, m.to.y}, "cut", 0});
+    at = m.to;
+  }
+  at = {0, 0};
+  for (const Move& m : r.moves) {
+    if (m.cut) {
+      EXPECT_GE(m.stroke, 2);
+      got.push_back({{at.x, at.y}, {m.to.x, m.to.y}, "cut", 0});
+    }
+    at = m.to;
+  }
+  EXPECT_LT(device_test::deviation(got, want), 1e-9);
+  EXPECT_NEAR(device_test::total_length(got), device_test::total_length(want), 1e-9);
+  EXPECT_EQ(r.moves.back().to, (Vec2{0, 0}));
+  // Past the last contour only the way home is left.
+  const MachineProgram done = resume_from(prog, strokes);
+  ASSERT_EQ(done.moves.size(), 1u);
+  EXPECT_FALSE(done.moves[0].cut);
+  const device_test::GcodeRun run = device_test::read_gcode(to_gcode(r), p.max_s);
+  EXPECT_TRUE(run.problems.empty());
+  EXPECT_EQ(run.m4, 1) << "a resumed program has the preamble";
+}
+
+}  // namespace

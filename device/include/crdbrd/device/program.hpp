@@ -47,6 +47,11 @@ MachineProgram build_program(const layout::Sheet& sheet, const MachineProfile& p
 /// it: each move at its full speed. Plotters add the pen up/down time per stroke.
 double estimate_seconds(const MachineProgram& program);
 
+/// The rest of `program` from the start of toolpath stroke `stroke` (a contour): a travel to its
+/// first point with the beam off / the pen up, then every move from there on, as a program of its
+/// own (the writers add the preamble). What `crdbrd cut --resume` runs.
+MachineProgram resume_from(const MachineProgram& program, int stroke);
+
 /// The drag-knife path for a tool-down polyline (mm): the shaft runs `offset` ahead of the tip
 /// along each segment; corners turning more than `threshold_deg` get an arc around the corner
 /// (the blade swivels in place); `heading` is the blade's direction before the polyline (updated).

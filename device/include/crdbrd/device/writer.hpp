@@ -2,6 +2,7 @@
 /// \file writer.hpp
 /// The program writers: pure string builders over a MachineProgram, sharing one number formatter.
 #include <string>
+#include <vector>
 
 #include "crdbrd/device/program.hpp"
 
@@ -19,5 +20,16 @@ std::string to_hpgl(const MachineProgram& program);
 
 /// The program in the profile's language.
 std::string program_text(const MachineProgram& program);
+
+/// A program's text with, per line (0-based), the index of the move (MachineProgram::moves) it
+/// ends with, or -1 for a line that moves nothing (header, modes, M codes). Streamers use it to
+/// tell which contour a line belongs to (progress, operation, resume).
+struct ProgramText {
+  std::string text;
+  std::vector<int> line_move;
+};
+ProgramText gcode_text(const MachineProgram& program);
+ProgramText hpgl_text(const MachineProgram& program);
+ProgramText program_lines(const MachineProgram& program);
 
 }  // namespace crdbrd::device
