@@ -9,6 +9,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(POLYCLIPPING REQUIRED IMPORTED_TARGET polyclipping)  # libpolyclipping-dev (Clipper 6.4)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)               # libcairo2-dev (PDF, PNG)
 pkg_check_modules(DXFLIB REQUIRED IMPORTED_TARGET dxflib)             # libdxflib-dev
+pkg_check_modules(SERIALPORT REQUIRED IMPORTED_TARGET libserialport)  # libserialport-dev (port listing)
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)         # libusb-1.0-0-dev (USB cutters)
 if(CRDBRD_BUILD_TESTS)
   find_package(GTest REQUIRED)             # libgtest-dev
 endif()

@@ -20,6 +20,8 @@ enum class ExitCode : int {
   layout_failed = 9,  ///< the parts cannot be laid out (a part larger than the sheet)
   program_refused = 10,  ///< a program would leave the machine's bed or exceed its power cap
   machine_error = 11,    ///< the machine (or its simulator) reported an error or alarm, or stalled
+  device_error = 12,     ///< a device cannot be opened, is busy, was lost, or stopped answering
+  interrupted = 13,      ///< the operator aborted a cut (the job can be resumed)
 };
 
 /// An error a user can act on: the message says the file, the problem and the fix.

@@ -1,0 +1,96 @@
+#pragma once
+/// \file transport.hpp
+/// The byte stream to a machine — a serial line, a TCP socket, USB bulk endpoints, or an
+/// in-process simulator behind a pseudo-terminal — and the device URIs that name them. The
+/// dialects (GrblStreamer, HpglStreamer) see only Transport, never which one is underneath.
+///
+/// Errors are crdbrd::Error(ExitCode::device_error) saying what, where and the fix: cannot open
+/// (missing, busy, no permission), lost (unplugged, peer closed), timed out (stalled peer).
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "crdbrd/device/profile.hpp"
+
+namespace crdbrd::device {
+
+class Transport {
+ public:
+  virtual ~Transport() = default;
+  /// Writes every byte, waiting at most `timeout` for the link to take them (flow control may
+  /// hold them: XOFF, CTS, a full socket). Throws Error(device_error) when the link is lost or
+  /// the timeout passes.
+  virtual void write(std::string_view bytes, std::chrono::milliseconds timeout) = 0;
+  /// Returns as soon as any byte has arrived, with everything there is, or empty after
+  /// `timeout`. Throws Error(device_error) when the link is lost.
+  virtual std::string read(std::chrono::milliseconds timeout) = 0;
+  /// Drops unread input.
+  virtual void discard_input() {}
+  /// Serial lines: DTR (an Arduino GRBL resets when it rises). No-op elsewhere.
+  virtual void set_dtr(bool on) { (void)on; }
+  virtual void close() = 0;
+  /// For messages and the log, e.g. "serial /dev/ttyUSB0 115200 8N1 flow none".
+  virtual std::string describe() const = 0;
+  /// In-process simulators: writes the trace (stem.json/.svg/.png) into `folder`; false elsewhere.
+  virtual bool save_trace(const std::string& folder, const std::string& stem) const {
+    (void)folder, (void)stem;
+    return false;
+  }
+};
+
+enum class Dialect { grbl, hpgl };
+
+/// A parsed device URI (README, "Devices"):
+///   grbl:serial:/dev/ttyUSB0?baud=115200&flow=none|xonxoff|rtscts&dtr=on|off
+///   grbl:tcp://HOST:PORT            (FluidNC, ESP3D, grblHAL telnet: port 23)
+///   hpgl:serial:/dev/ttyS0?baud=9600&flow=xonxoff
+///   hpgl:tcp://HOST:PORT            (a plotter's raw port)
+///   hpgl:usb:VID:PID[:SERIAL]       (hex VID:PID, e.g. 0b4d:1121)
+///   sim:grbl, sim:hpgl              (an in-process simulator on a pseudo-terminal)
+struct DeviceUri {
+  enum class Kind { serial, tcp, usb, sim };
+  Dialect dialect = Dialect::grbl;
+  Kind kind = Kind::serial;
+  std::string path;               ///< serial: the tty
+  std::string host;               ///< tcp
+  int port = 0;                   ///< tcp
+  int baud = 115200;              ///< serial (default: 115200 for grbl, 9600 for hpgl)
+  std::string flow = "none";      ///< serial: none, xonxoff, rtscts (hpgl default: xonxoff)
+  bool dtr = true;                ///< serial: raise DTR on open
+  std::uint16_t vid = 0, pid = 0;  ///< usb
+  std::string usb_serial;         ///< usb: the device's serial number, empty = the first one
+  std::string text;               ///< as given
+};
+
+/// Throws Error(usage) naming the part that is wrong and showing a correct example.
+DeviceUri parse_device_uri(const std::string& uri);
+
+struct OpenOptions {
+  std::chrono::milliseconds connect_timeout{5000};  ///< TCP connect, USB open
+  /// sim: the simulated machine's bed, max S and speeds come from this profile; its motion runs
+  /// `sim_time_scale` times faster than real time.
+  const MachineProfile* profile = nullptr;
+  double sim_time_scale = 1;
+  int sim_baud = 0;  ///< sim: the simulated line's baud rate (0: unlimited)
+};
+
+/// Opens the device. Serial lines (real ones and pseudo-terminals, the simulators' included)
+/// all go through the same code.
+std::unique_ptr<Transport> open_transport(const DeviceUri& uri, const OpenOptions& options = {});
+
+/// A serial port or USB device seen on this machine.
+struct DeviceInfo {
+  std::string kind;           ///< "serial" or "usb"
+  std::string path;           ///< serial: /dev/ttyUSB0; usb: bus-address
+  std::uint16_t vid = 0, pid = 0;
+  std::string manufacturer, product, serial;
+  std::string hint;           ///< e.g. "CH340: often a GRBL board", "Silhouette cutter"
+  std::string uri;            ///< a device URI to try
+};
+/// Serial ports (libserialport) and USB devices (libusb). Never throws for "nothing found".
+std::vector<DeviceInfo> list_devices();
+
+}  // namespace crdbrd::device
