@@ -17,10 +17,6 @@ using cli_support::slurp;
 
 constexpr int kUsage = 2, kFileUnreadable = 3, kBadFormat = 4, kBadDesign = 8, kLayoutFailed = 9;
 
-std::string mesh(const char* name) {
-  const char* d = std::getenv("CRDBRD_TEST_DATA");
-  return (fs::path(d && *d ? d : CRDBRD_TEST_DATA_DEFAULT) / name).string();
-}
 
 class CliLayout : public cli_support::CliTest {
  protected:
