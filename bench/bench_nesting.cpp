@@ -14,10 +14,11 @@
 ///
 /// Usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]... [--sheet WxH]
 ///                             [--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM]
-///                             [--design FILE]...
+///                             [--design FILE]... [--seed N]
 ///   --time S     nester budget per instance / tile set, seconds (default 60)
 ///   --threads N  nester threads (default 2)
 ///   --only NAME  run only these ESICUP instances
+///   --seed N     the nester's seed (default 1)
 ///   --simplify MM  nest the pieces' outlines simplified by MM (Douglas-Peucker; default 0: as
 ///                planned)
 ///   --libnest2d-only  skip crdbrd's nester (baseline figures only)
@@ -44,6 +45,7 @@ namespace {
 using namespace crdbrd;
 using Clock = std::chrono::steady_clock;
 bool g_skip_crdbrd = false;  ///< --libnest2d-only
+unsigned g_seed = 1;         ///< --seed: the nester's seed
 double g_simplify_mm = 0;    ///< --simplify: Douglas-Peucker tolerance for the pieces' outlines
 
 double seconds_since(Clock::time_point t0) {
@@ -83,6 +85,7 @@ void strip_part(const std::filesystem::path& dir, const std::vector<std::string>
     o.time_limit_s = budget;
     o.max_evaluations = 1'000'000'000;
     o.threads = threads;
+    o.seed = g_seed;
     std::string density = "-", evals = "-", check = "-";
     double t = 0;
     const auto t0 = Clock::now();
@@ -143,6 +146,7 @@ void sheet_part(const std::vector<TileSet>& sets, double budget, int threads) {
     o.time_limit_s = budget;
     o.max_evaluations = 1'000'000'000;
     o.threads = threads;
+    o.seed = g_seed;
     o.margin_mm = margin;
     o.spacing_mm = spacing;
     std::vector<Ring> outers;
@@ -208,6 +212,7 @@ int main(int argc, char** argv) {
     else if (a == "--esicup") esicup = next();
     else if (a == "--only") only.push_back(next());
     else if (a == "--design") design_files.push_back(next());
+    else if (a == "--seed") g_seed = unsigned(std::stoul(next()));
     else if (a == "--no-strip") strip = false;
     else if (a == "--no-sheets") sheets = false;
     else if (a == "--libnest2d-only") g_skip_crdbrd = true;
@@ -221,7 +226,7 @@ int main(int argc, char** argv) {
     else {
       std::fprintf(stderr,
                    "usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]... "
-                   "[--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM] [--sheet WxH] [--design FILE]...\n");
+                   "[--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM] [--sheet WxH] [--design FILE]... [--seed N]\n");
       return 2;
     }
   }

@@ -33,6 +33,13 @@
 ///    the area that does not fit (placed after the rest), which guides it much better than the
 ///    length alone. A candidate that could not be accepted anyway (more area left over than both
 ///    the current layout and the late-acceptance entry) stops decoding as soon as that is certain.
+///    Half of the strip moves target a part that did not fit: it moves earlier in the order or
+///    swaps with a smaller placed part.
+///  - Strip, the last kOmShare of the budget: overlap minimisation from the best layout (see
+///    compress(): shorten the strip by a slice, then separate the parts again by guided local
+///    search on their penetration depths, measured on the same cached NFPs). Two chains with their
+///    own seeds and halves of the remaining evaluations, in parallel when there are two threads.
+///    Its layouts are checked exactly before they are used.
 /// Why not libnest2d: it overlaps concave parts (it nests convex hulls or gets NFPs of concave
 /// shapes wrong), which would cut slits through neighbouring tiles; here every NFP is exact.
 ///
@@ -43,7 +50,9 @@
 ///
 /// Determinism: the search draws its moves from a generator seeded by (seed, step, candidate), a
 /// batch has a fixed size whatever the thread count and ties go to the lowest index, so the result
-/// depends only on the seed and max_evaluations (unless time_limit_s stops the search first).
+/// depends only on the seed and max_evaluations (unless time_limit_s stops the search first); the
+/// switch to overlap minimisation comes at kOmShare of the evaluations (or of the time), each of its
+/// moves counts as an evaluation and its chains have fixed seeds and budgets.
 #include "crdbrd/layout/nest.hpp"
 
 #include <algorithm>
@@ -51,6 +60,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <numbers>
@@ -73,7 +83,20 @@ constexpr cInt kEps = 2;            // grid units of tolerance for exact fits (s
 constexpr int kBatch = 4;        // candidates per search step (fixed: determinism)
 constexpr int kHistory = 12;     // late-acceptance history length
 constexpr int kStall = 40;
-constexpr long kKick = 300;      // steps without a new best before a restart from the best, shaken       // strip: steps without success before the target step halves
+// Strip: percent of the search moves that move a part that did not fit the target length.
+constexpr int kTargeted = 50;
+constexpr long kKick = 300;      // steps without a new best before a restart from the best, shaken
+// Overlap minimisation (strip, see compress()).
+constexpr double kOmShare = 0.7;     // share of the budget (time and evaluations) it gets
+constexpr int kExact = 10;           // percent of moves that first look for a free position
+constexpr int kGlobal = 40;          // samples per move over the whole strip
+constexpr int kLocal = 40;           // samples per move near the part
+constexpr int kStrikes = 3;          // restarts from the best state of a separation
+constexpr int kNoImprove = 40;       // passes without a better total before a strike
+constexpr double kWeightUp = 1.3;    // weight growth of a pair that still overlaps
+constexpr int kRetries = 3;          // disruptions of a failed separation
+constexpr double kShrink0 = 0.005;   // first slice, share of the length
+constexpr double kShrinkMin = 0.0005;
 constexpr double kSimplifyRel = 4e-4;  // simplification tolerance / part size
 constexpr std::size_t kSimplifyAbove = 24;  // vertices; fewer: exact shape
 constexpr std::size_t kMaxPieces = 20;      // convex pieces per part before it is coarsened
@@ -127,6 +150,8 @@ int quarters(double from, double to) {
 struct Nfp {
   Paths paths;
   Box box;
+  std::vector<Box> ring_box;          // per path
+  std::vector<signed char> ring_sign;  // per path: +1 outer (counter-clockwise), -1 hole
 };
 
 struct Placed {
@@ -186,8 +211,13 @@ class Nester {
   bool fits_length(const Orient& o, cInt xmax) const {
     return xmax - margin_ - (o.box.maxx - o.box.minx) >= -1;
   }
-  Genome mutate(const Genome& g, std::mt19937_64& rng, std::size_t& first) const;
+  Genome mutate(const Genome& g, std::mt19937_64& rng, std::size_t& first,
+                const Layout* layout = nullptr) const;
   bool fits_empty(const Orient& o) const;
+  // Overlap minimisation (strip): see compress().
+  double penetration(int fixed, int moving, cInt tx, cInt ty);
+  Layout compress(const Layout& start, long budget, Clock::time_point deadline, std::uint64_t seed,
+                  long& used);
 
   const std::vector<NestItem>& items_;
   bool strip_;
@@ -413,6 +443,10 @@ const Nfp& Nester::nfp(int fixed, int moving) {
       n.paths = no_fit_polygon(A.pieces, B.pieces);
     }
     n.box = bounds(n.paths);
+    for (const Path& p : n.paths) {
+      n.ring_box.push_back(bounds(p));
+      n.ring_sign.push_back(CL::Area(p) >= 0 ? 1 : -1);
+    }
   });
   return nfp_cache_[k];
 }
@@ -634,11 +668,17 @@ std::uint64_t mix(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
-Genome Nester::mutate(const Genome& g, std::mt19937_64& rng, std::size_t& first) const {
+Genome Nester::mutate(const Genome& g, std::mt19937_64& rng, std::size_t& first,
+                      const Layout* layout) const {
   Genome m = g;
   const std::size_t n = m.order.size();
   first = n;
   auto uni = [&](std::size_t k) { return std::size_t(rng() % k); };
+  // Strip: the positions whose part did not fit the target length (the moves that can help most).
+  std::vector<std::size_t> unfit;
+  if (layout && layout->placed.size() == n)
+    for (std::size_t k = 0; k < n; ++k)
+      if (layout->placed[k].sheet < 0) unfit.push_back(k);
   // Two items decode alike when they have the same type and the same rotation gene.
   auto same = [&](const Genome& x, std::size_t i, const Genome& y, std::size_t j) {
     const int a = x.order[i], b = y.order[j];
@@ -646,6 +686,35 @@ Genome Nester::mutate(const Genome& g, std::mt19937_64& rng, std::size_t& first)
   };
   for (int attempt = 0; attempt < 20 && first == n; ++attempt) {
   m = g;
+  if (!unfit.empty() && uni(100) < kTargeted) {
+    // A part that did not fit moves earlier (insert) or takes the place of a smaller placed part.
+    const std::size_t i = unfit[uni(unfit.size())];
+    if (i > 0) {
+      std::size_t j = uni(i);
+      if (uni(2) == 0) {
+        const int v = m.order[i];
+        m.order.erase(m.order.begin() + long(i));
+        m.order.insert(m.order.begin() + long(j), v);
+      } else {
+        std::size_t jj = j;
+        for (int t = 0; t < 8; ++t) {
+          jj = uni(i);
+          if (item_area_[m.order[jj]] < item_area_[m.order[i]]) break;
+        }
+        std::swap(m.order[i], m.order[jj]);
+        j = jj;
+      }
+      if (uni(4) == 0) {  // and maybe a new rotation for it
+        const int item = m.order[j];
+        const int R = int(item_orients_[item].size());
+        if (R > 1) m.rot[item] = int(uni(std::size_t(R) + 1)) - 1;
+      }
+      first = 0;
+      while (first < n && same(g, first, m, first)) ++first;
+      if (first < n) break;
+      continue;
+    }
+  }
   const int moves = 1 + (uni(4) == 0 ? 1 : 0);
   for (int mv = 0; mv < moves; ++mv) {
     const std::size_t kind = uni(10);
@@ -682,6 +751,324 @@ Genome Nester::mutate(const Genome& g, std::mt19937_64& rng, std::size_t& first)
   while (first < n && same(g, first, m, first)) ++first;
   }
   return m;
+}
+
+// How deep a part of orient `moving` with its reference at t (relative to a part of orient `fixed`)
+// penetrates that part: the distance from t to the boundary of their no-fit polygon when t is
+// inside it (the shortest translation that separates the two), else 0; 0 too within kEps of the
+// boundary (the overlap the decoder allows as well). Inside / outside is exact on the grid.
+double Nester::penetration(int fixed, int moving, cInt tx, cInt ty) {
+  const Nfp& n = nfp(fixed, moving);
+  if (tx <= n.box.minx || tx >= n.box.maxx || ty <= n.box.miny || ty >= n.box.maxy) return 0;
+  // Winding number of t (crossings of the ray to its right; rings whose box misses t cannot
+  // contain it).
+  int winding = 0;
+  for (std::size_t r = 0; r < n.paths.size(); ++r) {
+    const Box& b = n.ring_box[r];
+    if (!(tx > b.minx && tx < b.maxx && ty > b.miny && ty < b.maxy)) continue;
+    const Path& P = n.paths[r];
+    const std::size_t m = P.size();
+    bool inside = false;
+    for (std::size_t k = 0, l = m - 1; k < m; l = k++) {
+      const IntPoint& a = P[l];
+      const IntPoint& c = P[k];
+      if ((a.Y > ty) == (c.Y > ty)) continue;
+      if (a.X < tx && c.X < tx) continue;  // wholly left of t
+      const std::int64_t ex = c.X - a.X, ey = c.Y - a.Y;
+      const std::int64_t cr = ex * (ty - a.Y) - ey * (tx - a.X);  // |coordinates| < 2^30: no overflow
+      if (ey > 0 ? cr > 0 : cr < 0) inside = !inside;
+    }
+    if (inside) winding += n.ring_sign[r];
+  }
+  if (winding <= 0) return 0;
+  // Inside: the distance to the boundary (0 on it).
+  double best2 = std::numeric_limits<double>::max();
+  for (std::size_t r = 0; r < n.paths.size(); ++r) {
+    const Box& b = n.ring_box[r];
+    const double bx = double(std::max<cInt>({b.minx - tx, 0, tx - b.maxx}));
+    const double by = double(std::max<cInt>({b.miny - ty, 0, ty - b.maxy}));
+    if (bx * bx + by * by >= best2) continue;
+    const Path& P = n.paths[r];
+    const std::size_t m = P.size();
+    for (std::size_t k = 0, l = m - 1; k < m; l = k++) {
+      const IntPoint& a = P[l];
+      const IntPoint& c = P[k];
+      const std::int64_t ex = c.X - a.X, ey = c.Y - a.Y;
+      const std::int64_t px = tx - a.X, py = ty - a.Y;
+      const double dot = double(ex) * double(px) + double(ey) * double(py);
+      const double len2 = double(ex) * double(ex) + double(ey) * double(ey);
+      double d2;
+      if (dot <= 0) d2 = double(px) * double(px) + double(py) * double(py);
+      else if (dot >= len2) {
+        const double qx = double(tx - c.X), qy = double(ty - c.Y);
+        d2 = qx * qx + qy * qy;
+      } else {
+        const double crd = double(ex) * double(py) - double(ey) * double(px);
+        d2 = crd * crd / len2;
+      }
+      best2 = std::min(best2, d2);
+    }
+  }
+  // Within kEps of the boundary counts as touching, like the clamped positions of the decoder
+  // (degenerate fits, see the top); this also covers t on the boundary.
+  const double d = std::sqrt(best2);
+  return d <= double(kEps) ? 0 : d;
+}
+
+// Overlap minimisation on a strip of fixed length (the outer loop of Egeblad / Imamichi /
+// sparrow): from a feasible layout of length L, the strip is shortened by removing a vertical
+// slice at a random x (parts right of it move left), then the overlap is driven back to zero by
+// moving one overlapping part at a time to the position (sampled globally and locally, then
+// refined by coordinate descent, over its allowed rotations) with the least weighted penetration
+// depth; pairs that stay overlapping weigh more and more (guided local search). Success: a new
+// feasible layout, shorten again; failure: back to the last feasible one, with a smaller slice.
+// Only a layout with no overlap at all (exact test on the NFPs) is ever returned.
+Layout Nester::compress(const Layout& start, long budget, Clock::time_point deadline,
+                        std::uint64_t seed, long& used) {
+  used = 0;
+  const std::size_t n = items_.size();
+  struct P {
+    int o;
+    cInt x, y;
+  };
+  std::vector<P> cur(n);
+  std::vector<char> have(n, 0);
+  for (const auto* list : {&start.placed, &start.deferred})
+    for (const Placed& p : *list)
+      if (p.sheet >= 0) cur[p.item] = {p.orient, p.x, p.y}, have[p.item] = 1;
+  for (std::size_t i = 0; i < n; ++i)
+    if (!have[i]) return start;
+  auto right = [&](const std::vector<P>& s) {
+    cInt r = 0;
+    for (const P& p : s) r = std::max(r, p.x + orients_[p.o].box.maxx);
+    return r;
+  };
+  std::mt19937_64 rng(seed);
+  auto unif = [&](double a, double b) { return a + (b - a) * double(rng() >> 11) * (1.0 / 9007199254740992.0); };
+  auto rint = [&](cInt a, cInt b) { return b <= a ? a : a + cInt(rng() % std::uint64_t(b - a + 1)); };
+  cInt L = right(cur);
+  std::vector<P> best_state = cur;
+  cInt best_L = L;
+  // Inner-fit ranges of an orient for strip length L (right edges <= L).
+  auto xr = [&](int o, cInt len) {
+    const Orient& ori = orients_[o];
+    const cInt x0 = margin_ - ori.box.minx;
+    return std::pair<cInt, cInt>{x0, std::max(x0, len - ori.box.maxx)};
+  };
+  auto yr = [&](int o) {
+    const Orient& ori = orients_[o];
+    const cInt y0 = margin_ - ori.box.miny;
+    return std::pair<cInt, cInt>{y0, std::max(y0, H_ - margin_ - ori.box.maxy)};
+  };
+  std::vector<double> w(n * n, 1.0), ov(n * n, 0.0);
+  auto pair_pen = [&](const std::vector<P>& s, std::size_t i, std::size_t j) {
+    return penetration(s[j].o, s[i].o, s[i].x - s[j].x, s[i].y - s[j].y);
+  };
+  auto recompute_row = [&](const std::vector<P>& s, std::size_t i) {
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      const double v = pair_pen(s, i, j);
+      ov[i * n + j] = ov[j * n + i] = v;
+    }
+  };
+  auto recompute_all = [&](const std::vector<P>& s) {
+    std::fill(ov.begin(), ov.end(), 0.0);
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = i + 1; j < n; ++j) ov[i * n + j] = ov[j * n + i] = pair_pen(s, i, j);
+  };
+  auto total = [&] {
+    double t = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = i + 1; j < n; ++j) t += ov[i * n + j];
+    return t;
+  };
+  // Weighted penetration of part i at (o, x, y) against all others; stops above `cutoff`.
+  auto cost = [&](const std::vector<P>& s, std::size_t i, int o, cInt x, cInt y, double cutoff) {
+    double f = 0;
+    for (std::size_t j = 0; j < n && f < cutoff; ++j) {
+      if (j == i) continue;
+      const double v = penetration(s[j].o, o, x - s[j].x, y - s[j].y);
+      if (v > 0) f += w[i * n + j] * v;
+    }
+    return f;
+  };
+  auto move_item = [&](std::vector<P>& s, std::size_t i, cInt len) {
+    const std::vector<int>& os = item_orients_[i];
+    P b = s[i];
+    double bf = cost(s, i, b.o, b.x, b.y, std::numeric_limits<double>::max());
+    if (bf == 0) return;
+    const Orient& ori = orients_[b.o];
+    const double size = double(std::max(ori.box.maxx - ori.box.minx, ori.box.maxy - ori.box.miny));
+    if (int(rng() % 100) < kExact) {
+      // A free position (exact feasible region of the others, bottom-left-most), if there is one.
+      std::vector<Placed> pl(n);
+      std::vector<const Placed*> on;
+      on.reserve(n);
+      for (std::size_t j = 0; j < n; ++j) {
+        pl[j] = {int(j), s[j].o, 0, s[j].x, s[j].y};
+        if (j != i) on.push_back(&pl[j]);
+      }
+      for (int o : os) {
+        IntPoint pos;
+        if (!best_position(o, on, len + margin_, pos, nullptr)) continue;
+        if (cost(s, i, o, pos.X, pos.Y, 1e-300) == 0) {
+          s[i] = {o, pos.X, pos.Y};
+          recompute_row(s, i);
+          return;
+        }
+      }
+    }
+    auto tryp = [&](int o, cInt x, cInt y) {
+      const auto [x0, x1] = xr(o, len);
+      const auto [y0, y1] = yr(o);
+      x = std::clamp(x, x0, x1);
+      y = std::clamp(y, y0, y1);
+      const double f = cost(s, i, o, x, y, bf);
+      if (f < bf) bf = f, b = {o, x, y};
+    };
+    for (int k = 0; k < kGlobal && bf > 0; ++k) {
+      const int o = os[rng() % os.size()];
+      const auto [x0, x1] = xr(o, len);
+      const auto [y0, y1] = yr(o);
+      tryp(o, rint(x0, x1), rint(y0, y1));
+    }
+    const P c = s[i];
+    for (int k = 0; k < kLocal && bf > 0; ++k) {
+      const double r = size * (k < kLocal / 2 ? 0.05 : 0.25);
+      const int o = (rng() % 5 == 0) ? os[rng() % os.size()] : c.o;
+      tryp(o, c.x + cInt(unif(-r, r)), c.y + cInt(unif(-r, r)));
+    }
+    // Coordinate descent from the best sample.
+    double step = size * 0.02;
+    while (bf > 0 && step >= 1) {
+      const P from = b;
+      const cInt d = cInt(step);
+      tryp(from.o, from.x + d, from.y);
+      tryp(from.o, from.x - d, from.y);
+      tryp(from.o, from.x, from.y + d);
+      tryp(from.o, from.x, from.y - d);
+      if (b.x == from.x && b.y == from.y) step *= 0.5;
+    }
+    s[i] = b;
+    recompute_row(s, i);
+  };
+  // Drives the overlap of s to zero within length len; false if it could not.
+  auto separate = [&](std::vector<P>& s, cInt len) {
+    std::fill(w.begin(), w.end(), 1.0);
+    recompute_all(s);
+    double tot = total();
+    if (tot == 0) return true;
+    std::vector<P> best_s = s;
+    double best_t = tot;
+    std::vector<std::size_t> idx;
+    for (int strike = 0; strike < kStrikes; ++strike) {
+      int no_improve = 0;
+      while (no_improve < kNoImprove) {
+        if (used >= budget || Clock::now() > deadline) return false;
+        idx.clear();
+        for (std::size_t i = 0; i < n; ++i) {
+          bool any = false;
+          for (std::size_t j = 0; j < n && !any; ++j) any = ov[i * n + j] > 0;
+          if (any) idx.push_back(i);
+        }
+        std::shuffle(idx.begin(), idx.end(), rng);
+        for (std::size_t i : idx) {
+          move_item(s, i, len);
+          ++used;
+        }
+        tot = total();
+        if (tot == 0) return true;
+        if (tot < best_t) best_t = tot, best_s = s, no_improve = 0;
+        else ++no_improve;
+        for (std::size_t i = 0; i < n; ++i)
+          for (std::size_t j = i + 1; j < n; ++j) {
+            double& v = w[i * n + j];
+            if (ov[i * n + j] > 0) v *= kWeightUp;
+            else v = std::max(1.0, v * 0.95);
+            w[j * n + i] = v;
+          }
+      }
+      s = best_s;
+      recompute_all(s);
+    }
+    return false;
+  };
+  double ratio = kShrink0;
+  while (used < budget && Clock::now() < deadline) {
+    const cInt len = cInt(double(L) * (1 - ratio));
+    std::vector<P> s = cur;
+    // Remove a vertical slice [cut, cut + (L - len)): parts right of it move left.
+    const cInt cut = rint(0, len);
+    const cInt dl = L - len;
+    for (std::size_t i = 0; i < n; ++i) {
+      P& p = s[i];
+      const Orient& ori = orients_[p.o];
+      const cInt mid = p.x + (ori.box.minx + ori.box.maxx) / 2;
+      if (mid > cut) p.x -= dl;
+      const auto [x0, x1] = xr(p.o, len);
+      p.x = std::clamp(p.x, x0, x1);
+    }
+    bool ok = separate(s, len);
+    // Failed: disrupt the best infeasible state (two parts of similar area swap places) and
+    // separate again, a few times, before the slice gets thinner.
+    for (int retry = 0; !ok && retry < kRetries && used < budget && Clock::now() < deadline; ++retry) {
+      for (int t = 0; t < 20; ++t) {
+        const std::size_t a = rng() % n, b = rng() % n;
+        if (a == b || item_type_[a] == item_type_[b]) continue;
+        const double ra = item_area_[a] / item_area_[b];
+        if (ra < 0.7 || ra > 1.0 / 0.7) continue;
+        const P pa = s[a], pb = s[b];
+        auto centre = [&](const P& p, cInt& cx, cInt& cy) {
+          const Orient& q = orients_[p.o];
+          cx = p.x + (q.box.minx + q.box.maxx) / 2;
+          cy = p.y + (q.box.miny + q.box.maxy) / 2;
+        };
+        cInt ax, ay, bx, by;
+        centre(pa, ax, ay);
+        centre(pb, bx, by);
+        auto put = [&](std::size_t i, cInt cx, cInt cy) {
+          P& p = s[i];
+          const Orient& q = orients_[p.o];
+          p.x = cx - (q.box.minx + q.box.maxx) / 2;
+          p.y = cy - (q.box.miny + q.box.maxy) / 2;
+          const auto [x0, x1] = xr(p.o, len);
+          const auto [y0, y1] = yr(p.o);
+          p.x = std::clamp(p.x, x0, x1);
+          p.y = std::clamp(p.y, y0, y1);
+        };
+        put(a, bx, by);
+        put(b, ax, ay);
+        break;
+      }
+      ok = separate(s, len);
+    }
+    if (ok) {
+      cur = s;
+      L = right(cur);
+      if (L < best_L) best_L = L, best_state = cur;
+    } else {
+      ratio = std::max(ratio * 0.7, kShrinkMin);
+    }
+  }
+  // Exact check before handing it out.
+  recompute_all(best_state);
+  if (total() != 0) return start;
+  for (std::size_t i = 0; i < n; ++i) {
+    const P& p = best_state[i];
+    const auto [x0, x1] = xr(p.o, best_L);
+    const auto [y0, y1] = yr(p.o);
+    if (p.x < x0 || p.x > x1 || p.y < y0 || p.y > y1) return start;
+  }
+  Layout out = start;
+  out.placed.clear();
+  out.deferred.clear();
+  for (std::size_t i = 0; i < n; ++i)
+    out.placed.push_back({int(i), best_state[i].o, 0, best_state[i].x, best_state[i].y});
+  out.score.sheets = 1;
+  out.score.a = 0;
+  out.score.b = double(right(best_state));
+  out.valid = true;
+  return out;
 }
 
 Layout Nester::run(long& evaluations) {
@@ -754,22 +1141,27 @@ Layout Nester::run(long& evaluations) {
   auto best_length = [&] { return cInt(best.score.b); };
   if (strip_ && evaluations < max_eval) set_target(cInt(double(best_length()) * (1 - shrink)));
 
+  // Strip: the last share of the budget goes to overlap minimisation from the best layout.
+  const bool om = strip_ && kOmShare > 0 && n > 1;
+  const Clock::time_point blf_deadline =
+      om ? start + std::chrono::duration_cast<Clock::duration>((deadline - start) * (1 - kOmShare)) : deadline;
+  const long blf_max = om ? std::max(1L, long(double(max_eval) * (1 - kOmShare))) : max_eval;
   std::vector<Score> history(kHistory, current.score);
   std::vector<Layout> cand(kBatch);
   std::vector<std::size_t> from(kBatch);
-  for (long step = 0; evaluations < max_eval && n > 1; ++step) {
-    if (Clock::now() > deadline) break;
-    const int K = int(std::min<long>(kBatch, max_eval - evaluations));
+  for (long step = 0; evaluations < blf_max && n > 1; ++step) {
+    if (Clock::now() > blf_deadline) break;
+    const int K = int(std::min<long>(kBatch, blf_max - evaluations));
     for (int c = 0; c < K; ++c) {
       std::mt19937_64 rng(mix(mix(options_.seed) ^ mix(std::uint64_t(step) * kBatch + std::uint64_t(c))));
-      cand[c].genome = mutate(current.genome, rng, from[c]);
+      cand[c].genome = mutate(current.genome, rng, from[c], strip_ ? &current : nullptr);
       cand[c].target = current.target;
     }
     Score& h = history[std::size_t(step) % kHistory];
     // Only a candidate <= current or < h can be accepted: the others may stop early.
     const Score bound = current.score < h ? h : current.score;
     parallel(K, [&](int c) {
-      if (!decode(cand[c], &current, from[c], &deadline, &bound)) cand[c].valid = false, cand[c].rejected = false;
+      if (!decode(cand[c], &current, from[c], &blf_deadline, &bound)) cand[c].valid = false, cand[c].rejected = false;
     });
     int pick = -1;
     for (int c = 0; c < K; ++c) {
@@ -782,14 +1174,15 @@ Layout Nester::run(long& evaluations) {
     evaluations += K;
     if (pick >= 0 && (cand[pick].score <= current.score || cand[pick].score < h)) std::swap(current, cand[pick]);
     if (current.score < h) h = current.score;
-    if (++since_best > kKick && evaluations < max_eval) {
+    if (++since_best > kKick && evaluations < blf_max) {
       // Stuck: restart from the best layout shaken by a few random moves.
       std::mt19937_64 rng(mix(mix(options_.seed + 1) ^ mix(std::uint64_t(step))));
+      const cInt target = strip_ ? cInt(double(best_length()) * (1 - shrink)) : 0;
       Genome g = best.genome;
       std::size_t unused = 0;
       for (std::size_t k = 0; k < 2 + n / 8; ++k) g = mutate(g, rng, unused);
       current.genome = g;
-      current.target = strip_ ? cInt(double(best_length()) * (1 - shrink)) : 0;
+      current.target = target;
       decode(current, nullptr, 0, nullptr);
       ++evaluations;
       std::fill(history.begin(), history.end(), current.score);
@@ -815,6 +1208,28 @@ Layout Nester::run(long& evaluations) {
     if (evaluations >= max_eval) break;
     set_target(cInt(double(best_length()) * (1 - shrink)));
     std::fill(history.begin(), history.end(), current.score);
+  }
+  if (om && evaluations < max_eval && Clock::now() < deadline) {
+    // Two chains with their own seeds and budgets (the same whatever the thread count).
+    constexpr int kChains = 2;
+    const long per = std::max(1L, (max_eval - evaluations) / kChains);
+    std::vector<Layout> res(kChains);
+    std::vector<long> used(kChains, 0);
+    auto chain = [&](int c, Clock::time_point until) {
+      res[c] = compress(best, per, until, mix(mix(options_.seed + 7) ^ mix(std::uint64_t(c))), used[c]);
+    };
+    if (threads >= kChains) {
+      parallel(kChains, [&](int c) { chain(c, deadline); });
+    } else {
+      for (int c = 0; c < kChains; ++c) {
+        const auto now = Clock::now();
+        chain(c, c + 1 == kChains ? deadline : now + (deadline - now) / (kChains - c));
+      }
+    }
+    for (int c = 0; c < kChains; ++c) {
+      evaluations += used[c];
+      if (res[c].valid && res[c].score.b < best.score.b) best = res[c];
+    }
   }
   return best;
 }
