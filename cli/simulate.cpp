@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "crdbrd/device/profile.hpp"
+#include "crdbrd/device/simulated_machine.hpp"
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/sim/feed.hpp"
 #include "crdbrd/sim/grbl_simulator.hpp"
@@ -67,15 +68,7 @@ long long parse_line_number(const std::string& text, const std::string& option) 
 
 std::unique_ptr<sim::MachineCore> make_core(const SimulateArgs& a, const device::MachineProfile& p) {
   if (a.machine == "grbl") {
-    sim::GrblOptions o;
-    o.settings = {{30, p.max_s}, {110, p.travel_speed_mm_min}, {111, p.travel_speed_mm_min},
-                  {130, p.bed_width_mm}, {131, p.bed_height_mm}};
-    if (p.acceleration_mm_s2 > 0) o.settings[120] = o.settings[121] = p.acceleration_mm_s2;
-    // The simulator's soft limits are GRBL's positive machine space; a profile whose machine
-    // coordinates go negative runs without them.
-    const Vec2 far = p.bed_to_machine({p.bed_width_mm, p.bed_height_mm});
-    const Vec2 near = p.bed_to_machine({0, 0});
-    if (far.x < 0 || far.y < 0 || near.x < 0 || near.y < 0) o.settings[20] = 0;
+    sim::GrblOptions o = device::simulated_grbl_options(p);
     if (!a.reply.empty()) {
       const std::size_t colon = a.reply.find(':');
       if (colon == std::string::npos || (a.reply.find("error:", colon + 1) != colon + 1 &&
@@ -86,9 +79,7 @@ std::unique_ptr<sim::MachineCore> make_core(const SimulateArgs& a, const device:
     return std::make_unique<sim::GrblSimulator>(o);
   }
   if (!a.reply.empty()) throw Error(ExitCode::usage, "--reply is a GRBL fault (the plotter does not answer lines)");
-  sim::HpglOptions o;
-  o.units_per_mm = p.units_per_mm;
-  return std::make_unique<sim::HpglSimulator>(o);
+  return std::make_unique<sim::HpglSimulator>(device::simulated_hpgl_options(p));
 }
 
 void write_trace(const SimulateArgs& a, const sim::Trace& trace, const device::MachineProfile& p) {

@@ -61,7 +61,7 @@ class PtyEndpoint : public Endpoint {
       }
       connected_ = true;
       connect_event_ = true;
-      make_raw();
+      make_raw(true);
       return;
     }
     ::poll(&p, 1, timeout_ms);
@@ -107,10 +107,16 @@ class PtyEndpoint : public Endpoint {
   int port() const override { return 0; }
 
  private:
-  void make_raw() {
+  /// Raw bytes both ways (no echo, no line editing), keeping the flow control a sender may have
+  /// set on its side already (IXON/IXOFF: software; CRTSCTS: hardware).
+  void make_raw(bool keep_flow_control) {
     termios t{};
     if (::tcgetattr(master_, &t) == 0) {
+      const tcflag_t in_flow = keep_flow_control ? t.c_iflag & (IXON | IXOFF) : 0;
+      const tcflag_t hw_flow = keep_flow_control ? t.c_cflag & CRTSCTS : 0;
       ::cfmakeraw(&t);
+      t.c_iflag |= in_flow;
+      t.c_cflag |= hw_flow;
       ::tcsetattr(master_, TCSANOW, &t);
     }
   }
@@ -122,7 +128,7 @@ class PtyEndpoint : public Endpoint {
     const char* name = ::ptsname(master_);
     if (name == nullptr) fail("ptsname");
     slave_name_ = name;
-    make_raw();
+    make_raw(false);
     // Open and close the slave once, so that "no slave open" shows as POLLHUP from now on.
     const int s = ::open(slave_name_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
     if (s < 0) fail("open " + slave_name_);

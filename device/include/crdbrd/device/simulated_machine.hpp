@@ -1,0 +1,18 @@
+#pragma once
+/// \file simulated_machine.hpp
+/// The simulators (crdbrd::sim) set up as a profile's machine: `sim:grbl` / `sim:hpgl` devices
+/// and `crdbrd simulate` both use these.
+#include "crdbrd/device/profile.hpp"
+#include "crdbrd/sim/grbl_simulator.hpp"
+#include "crdbrd/sim/hpgl_simulator.hpp"
+
+namespace crdbrd::device {
+
+/// GRBL settings from the profile: $30 max S, $110/$111 travel speed, $120/$121 acceleration,
+/// $130/$131 bed. The simulator's soft limits are GRBL's positive machine space: a profile whose
+/// machine coordinates go negative runs without them ($20=0).
+sim::GrblOptions simulated_grbl_options(const MachineProfile& profile);
+/// The plotter's units per mm from the profile.
+sim::HpglOptions simulated_hpgl_options(const MachineProfile& profile);
+
+}  // namespace crdbrd::device

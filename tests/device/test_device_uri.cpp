@@ -1,0 +1,150 @@
+// Device URIs: every form of transport.hpp, and every bad form an Error(usage) naming the part.
+#include <gtest/gtest.h>
+
+#include "crdbrd/device/transport.hpp"
+#include "crdbrd/planner/error.hpp"
+
+namespace {
+
+using crdbrd::Error;
+using crdbrd::ExitCode;
+using namespace crdbrd::device;
+
+/// The usage error parse_device_uri throws for `uri` (a test failure if none).
+std::string usage_error(const std::string& uri) {
+  try {
+    parse_device_uri(uri);
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::usage) << uri;
+    return e.what();
+  }
+  ADD_FAILURE() << "no error for \"" << uri << "\"";
+  return "";
+}
+
+TEST(DeviceUri, GrblSerialDefaults) {
+  const DeviceUri d = parse_device_uri("grbl:serial:/dev/ttyUSB0");
+  EXPECT_EQ(d.dialect, Dialect::grbl);
+  EXPECT_EQ(d.kind, DeviceUri::Kind::serial);
+  EXPECT_EQ(d.path, "/dev/ttyUSB0");
+  EXPECT_EQ(d.baud, 115200);
+  EXPECT_EQ(d.flow, "none");
+  EXPECT_TRUE(d.dtr);
+  EXPECT_EQ(d.text, "grbl:serial:/dev/ttyUSB0");
+}
+
+TEST(DeviceUri, SerialOptions) {
+  const DeviceUri d = parse_device_uri("grbl:serial:/dev/ttyACM0?baud=250000&flow=rtscts&dtr=off");
+  EXPECT_EQ(d.path, "/dev/ttyACM0");
+  EXPECT_EQ(d.baud, 250000);
+  EXPECT_EQ(d.flow, "rtscts");
+  EXPECT_FALSE(d.dtr);
+  EXPECT_EQ(parse_device_uri("grbl:serial:/dev/ttyUSB0?flow=xonxoff").flow, "xonxoff");
+  EXPECT_TRUE(parse_device_uri("grbl:serial:/dev/ttyUSB0?dtr=on").dtr);
+  // Paths with colons (by-path names) survive.
+  EXPECT_EQ(parse_device_uri("grbl:serial:/dev/serial/by-path/pci-0000:00:14.0-usb-0:1:1.0-port0?baud=9600").path,
+            "/dev/serial/by-path/pci-0000:00:14.0-usb-0:1:1.0-port0");
+}
+
+TEST(DeviceUri, HpglSerialDefaults) {
+  const DeviceUri d = parse_device_uri("hpgl:serial:/dev/ttyS0");
+  EXPECT_EQ(d.dialect, Dialect::hpgl);
+  EXPECT_EQ(d.kind, DeviceUri::Kind::serial);
+  EXPECT_EQ(d.baud, 9600);
+  EXPECT_EQ(d.flow, "xonxoff");
+  const DeviceUri e = parse_device_uri("hpgl:serial:/dev/ttyS0?baud=19200&flow=none");
+  EXPECT_EQ(e.baud, 19200);
+  EXPECT_EQ(e.flow, "none");
+}
+
+TEST(DeviceUri, Tcp) {
+  const DeviceUri d = parse_device_uri("grbl:tcp://192.168.1.50:23");
+  EXPECT_EQ(d.kind, DeviceUri::Kind::tcp);
+  EXPECT_EQ(d.dialect, Dialect::grbl);
+  EXPECT_EQ(d.host, "192.168.1.50");
+  EXPECT_EQ(d.port, 23);
+  const DeviceUri h = parse_device_uri("hpgl:tcp://plotter.local:9100");
+  EXPECT_EQ(h.dialect, Dialect::hpgl);
+  EXPECT_EQ(h.host, "plotter.local");
+  EXPECT_EQ(h.port, 9100);
+  const DeviceUri v6 = parse_device_uri("grbl:tcp://[fe80::1]:8080");
+  EXPECT_EQ(v6.host, "fe80::1");
+  EXPECT_EQ(v6.port, 8080);
+  // Without a port: telnet for GRBL boards, the raw port for plotters.
+  EXPECT_EQ(parse_device_uri("grbl:tcp://fluidnc.local").port, 23);
+  EXPECT_EQ(parse_device_uri("hpgl:tcp://10.0.0.9").port, 9100);
+  EXPECT_EQ(parse_device_uri("grbl:tcp://fluidnc.local:23/").port, 23);
+}
+
+TEST(DeviceUri, Usb) {
+  const DeviceUri d = parse_device_uri("hpgl:usb:0b4d:1121");
+  EXPECT_EQ(d.kind, DeviceUri::Kind::usb);
+  EXPECT_EQ(d.dialect, Dialect::hpgl);
+  EXPECT_EQ(d.vid, 0x0b4d);
+  EXPECT_EQ(d.pid, 0x1121);
+  EXPECT_TRUE(d.usb_serial.empty());
+  const DeviceUri s = parse_device_uri("hpgl:usb:0B4D:112F:ABC:123");
+  EXPECT_EQ(s.vid, 0x0b4d);
+  EXPECT_EQ(s.pid, 0x112f);
+  EXPECT_EQ(s.usb_serial, "ABC:123");
+}
+
+TEST(DeviceUri, Sim) {
+  const DeviceUri g = parse_device_uri("sim:grbl");
+  EXPECT_EQ(g.kind, DeviceUri::Kind::sim);
+  EXPECT_EQ(g.dialect, Dialect::grbl);
+  EXPECT_EQ(g.flow, "none");
+  const DeviceUri h = parse_device_uri("sim:hpgl");
+  EXPECT_EQ(h.kind, DeviceUri::Kind::sim);
+  EXPECT_EQ(h.dialect, Dialect::hpgl);
+  EXPECT_EQ(h.flow, "xonxoff");
+  EXPECT_EQ(h.baud, 9600);
+}
+
+TEST(DeviceUri, BadFormsNameThePartAndShowAnExample) {
+  struct Case {
+    std::string uri, part;
+  };
+  const Case cases[] = {
+      {"", "no device"},
+      {"/dev/ttyUSB0", "grbl:serial:/dev/ttyUSB0"},
+      {"ttyUSB0", "DIALECT:CONNECTION"},
+      {"marlin:serial:/dev/ttyUSB0", "\"marlin\""},
+      {"grbl", "DIALECT:CONNECTION"},
+      {"grbl:/dev/ttyUSB0", "grbl:serial:PATH"},
+      {"grbl:serail:/dev/ttyUSB0", "\"serail\""},
+      {"grbl:serial:", "path is missing"},
+      {"grbl:serial:?baud=9600", "path is missing"},
+      {"grbl:serial:/dev/ttyUSB0?baud=fast", "baud \"fast\""},
+      {"grbl:serial:/dev/ttyUSB0?baud=0", "baud \"0\""},
+      {"grbl:serial:/dev/ttyUSB0?baud=115200x", "baud \"115200x\""},
+      {"grbl:serial:/dev/ttyUSB0?flow=hardware", "flow \"hardware\""},
+      {"grbl:serial:/dev/ttyUSB0?dtr=maybe", "dtr \"maybe\""},
+      {"grbl:serial:/dev/ttyUSB0?parity=even", "\"parity\""},
+      {"grbl:serial:/dev/ttyUSB0?baud=9600&baud=115200", "twice"},
+      {"grbl:tcp:192.168.1.5:23", "//"},
+      {"grbl:tcp://", "host is missing"},
+      {"grbl:tcp://:23", "host is missing"},
+      {"grbl:tcp://host:", "port after ':'"},
+      {"grbl:tcp://host:telnet", "port \"telnet\""},
+      {"grbl:tcp://host:70000", "port \"70000\""},
+      {"grbl:tcp://host:23/path", "HOST:PORT"},
+      {"grbl:tcp://fe80::1:23", "brackets"},
+      {"grbl:tcp://[fe80::1:23", "closing ]"},
+      {"grbl:usb:0b4d:1121", "serial ports"},
+      {"hpgl:usb:", "VID:PID"},
+      {"hpgl:usb:0b4d", "VID:PID"},
+      {"hpgl:usb:xyz:1121", "vendor id \"xyz\""},
+      {"hpgl:usb:0b4d:12345", "product id \"12345\""},
+      {"hpgl:usb:0b4d:1121:", "serial number"},
+      {"sim:marlin", "\"marlin\""},
+      {"sim:", "simulator"},
+  };
+  for (const Case& c : cases) {
+    const std::string message = usage_error(c.uri);
+    EXPECT_NE(message.find(c.part), std::string::npos) << c.uri << " -> " << message;
+    EXPECT_NE(message.find("e.g."), std::string::npos) << c.uri << " -> " << message;
+  }
+}
+
+}  // namespace
