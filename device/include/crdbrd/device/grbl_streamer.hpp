@@ -34,6 +34,10 @@ struct GrblStreamOptions {
   /// machine has stalled (outcome timeout).
   std::chrono::milliseconds stall_timeout{10000};
   bool force = false;              ///< run a laser program on a machine with $32=0
+  /// A status position this close to a line's path counts as on that line (executed_through).
+  double position_tolerance_mm = 0.05;
+  /// Wait for each `ok` of `$I`, `$$`, `$X` and for the status and banner after a reset.
+  std::chrono::milliseconds reply_timeout{5000};
 };
 
 class GrblStreamer {
@@ -54,6 +58,13 @@ class GrblStreamer {
   /// progress) until done, aborted or failed; `on_progress` is called from this thread at least
   /// at every status report. Never sends real-time bytes inside a line. Does not throw for
   /// machine errors or a lost link: they are the result's outcome.
+  ///
+  /// The beam when it stops early: abort → soft reset (0x18) at once; error:N → soft reset at once
+  /// when lines after the bad one are already in GRBL's buffer (they would run without it), else
+  /// the planned moves (all before the bad line) finish and it waits for Idle; ALARM:N → the
+  /// machine has stopped, a soft reset flushes its buffer (`$X` is never sent); lost link or
+  /// stall → a 0x18 is tried. executed_through only counts lines the status position shows done
+  /// (the lines before the one it lies on) or that an Idle report after every answer confirms.
   StreamResult stream(const MachineProgram& program, const ProgramText& text, StreamControl& control,
                       const std::function<void(const Progress&)>& on_progress = {});
 
