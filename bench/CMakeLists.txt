@@ -30,3 +30,8 @@ add_executable(crdbrd_bench_toolpath bench_toolpath.cpp)
 target_link_libraries(crdbrd_bench_toolpath PRIVATE crdbrd::device crdbrd::layout crdbrd::planner)
 target_compile_definitions(crdbrd_bench_toolpath PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
 crdbrd_warnings(crdbrd_bench_toolpath)
+
+# Streaming efficiency on a 115200-baud link (GRBL simulator on a pty, the real serial transport).
+add_executable(crdbrd_bench_stream bench_stream.cpp)
+target_link_libraries(crdbrd_bench_stream PRIVATE crdbrd::device crdbrd::sim crdbrd::layout crdbrd::planner)
+crdbrd_warnings(crdbrd_bench_stream)

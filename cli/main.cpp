@@ -17,6 +17,7 @@
 #include "crdbrd/planner/mesh.hpp"
 #include "crdbrd/planner/planner.hpp"
 #include "crdbrd/planner/sampling.hpp"
+#include "cut.hpp"
 #include "simulate.hpp"
 
 namespace {
@@ -228,10 +229,27 @@ int run_layout(const LayoutArgs& a, bool quiet) {
   return 0;
 }
 
-int run_make(PlanArgs& p, const LayoutArgs& a) {
+int run_make(PlanArgs& p, const LayoutArgs& a, cli::CutArgs& cut) {
   const layout::LayoutOptions options = layout_options(a);
+  // The profile is checked before the planning, so a typo does not cost the wait.
+  if (!cut.cut.profile.empty()) device::find_profile(cut.cut.profile);
   const Design design = plan_design(p, "");
   lay_out(design, options, a.output, p.quiet);
+  if (cut.cut.device_uri.empty() && !cut.cut.dry_run) return 0;
+  // --device / --dry-run: program every sheet and cut them, one after the other.
+  device::ProgramOptions po;
+  const std::string profile_name = !cut.cut.profile.empty() ? cut.cut.profile
+                                   : cut.cut.device_uri.rfind("hpgl", 0) == 0 || cut.cut.device_uri == "sim:hpgl"
+                                       ? "hpgl-vinyl-600"
+                                       : "grbl-diode-400";
+  const auto infos = device::write_job_programs(a.output, device::find_profile(profile_name), po);
+  cut.cut.job_dir = a.output;
+  cut.cut.profile = profile_name;
+  for (const auto& i : infos) {
+    cut.cut.sheet = i.sheet;
+    const int code = cli::run_cut_command(cut);
+    if (code != 0) return code;
+  }
   return 0;
 }
 
@@ -321,6 +339,12 @@ int main(int argc, char** argv) {
   CLI::App* make_cmd = app.add_subcommand("make", "Plan a mesh and lay it out in one go: the job folder");
   add_plan_options(*make_cmd, make_plan_args, false);
   add_layout_options(*make_cmd, make_layout_args);
+  cli::CutArgs make_cut_args;
+  make_cmd->add_option("--device", make_cut_args.cut.device_uri, "Then cut every sheet on this machine (see crdbrd cut)");
+  make_cmd->add_option("--profile", make_cut_args.cut.profile, "Machine profile for --device / --dry-run");
+  make_cmd->add_flag("--dry-run", make_cut_args.cut.dry_run, "Then cut every sheet on a simulator of the machine");
+  make_cmd->add_option("--time-scale", make_cut_args.cut.sim_time_scale, "Simulated devices: motion this many times faster")
+      ->check(CLI::Range(0.001, 1e7));
   ProgramArgs program_args;
   CLI::App* program_cmd =
       app.add_subcommand("program", "Write a machine program per sheet of a job folder (G-code or HPGL)");
@@ -346,6 +370,11 @@ int main(int argc, char** argv) {
   std::string profiles_show;
   CLI::App* profiles_cmd = app.add_subcommand("profiles", "List the built-in machine profiles");
   profiles_cmd->add_option("--show", profiles_show, "Print this profile as a profile file (JSON)");
+  cli::CutArgs cut_args, frame_args;
+  CLI::App* cut_cmd = cli::add_cut_command(app, cut_args);
+  CLI::App* frame_cmd = cli::add_frame_command(app, frame_args);
+  bool devices_json = false;
+  CLI::App* devices_cmd = cli::add_devices_command(app, devices_json);
   cli::SimulateArgs simulate_args;
   CLI::App* simulate_cmd = cli::add_simulate_command(app, simulate_args);
   try {
@@ -357,7 +386,10 @@ int main(int argc, char** argv) {
   try {
     if (*plan_cmd) return run_plan(plan_args);
     if (*layout_cmd) return run_layout(layout_args, layout_quiet);
-    if (*make_cmd) return run_make(make_plan_args, make_layout_args);
+    if (*make_cmd) return run_make(make_plan_args, make_layout_args, make_cut_args);
+    if (*cut_cmd) return cli::run_cut_command(cut_args);
+    if (*frame_cmd) return cli::run_cut_command(frame_args);
+    if (*devices_cmd) return cli::run_devices(devices_json);
     if (*program_cmd) return run_program(program_args);
     if (*profiles_cmd) return run_profiles(profiles_show);
     if (*simulate_cmd) return cli::run_simulate(simulate_args);

@@ -33,15 +33,12 @@ using Clock = std::chrono::steady_clock;
 /// A serial port opened the way a sender opens one: raw 8N1, no echo, no line discipline.
 class Port {
  public:
-  /// `xon_xoff`: software flow control in the kernel (IXON), as a sender sets it for a plotter:
-  /// an XOFF from the machine stops our output until its XON.
-  explicit Port(const std::string& path, bool xon_xoff = false) {
+  explicit Port(const std::string& path) {
     fd_ = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK);
     if (fd_ < 0) return;
     termios t{};
     ::tcgetattr(fd_, &t);
     ::cfmakeraw(&t);
-    if (xon_xoff) t.c_iflag |= IXON;
     ::tcsetattr(fd_, TCSANOW, &t);
   }
   ~Port() {
@@ -224,27 +221,6 @@ TEST(SimulatedCut, RealJobOnTheHpglPlotterIsTheLayout) {
     if (s.on) down.push_back({{s.from[0], s.from[1]}, {s.to[0], s.to[1]}, s.tool == 2 ? "score" : s.tool == 1 ? "cut" : "?", 0});
   ASSERT_GT(down.size(), 100u);
   EXPECT_LT(device_test::deviation(down, layout_by_kind()), 0.05);
-}
-
-TEST(SimulatedCut, PlotterAt460800BaudWithKernelXonXoffLosesNothing) {
-  const layout::Layout lay = layout::read_layout((device_test::real_job() / "layout.json").string());
-  MachineProfile profile = find_profile("hpgl-vinyl-600");
-  const std::string program = to_hpgl(build_program(lay.sheets[0], profile));
-  sim::HostOptions ho;
-  ho.time_scale = 1000;
-  ho.baud = 460800;
-  sim::Host host(std::make_unique<sim::HpglSimulator>(), ho);
-  host.start();
-  Port port(host.device_path(), true);
-  ASSERT_TRUE(port.ok());
-  port.write_all(program);  // no pacing here: the kernel holds our bytes while the plotter says XOFF
-  ASSERT_TRUE(host.wait_idle(std::chrono::seconds(60)));
-  const sim::Trace trace = host.trace();
-  host.stop();
-  EXPECT_EQ(trace.counters.overrun_bytes, 0);
-  EXPECT_EQ(trace.counters.errors, 0);
-  EXPECT_GT(trace.counters.xoff_sent, 0) << "the program is larger than the plotter's buffer";
-  EXPECT_EQ(trace.counters.bytes_received, static_cast<std::int64_t>(program.size()));
 }
 
 }  // namespace

@@ -1,0 +1,90 @@
+// Streaming efficiency on a baud-limited link: the GRBL simulator behind a pseudo-terminal at
+// 115200 baud, fed by crdbrd's GRBL streamer over the real serial transport. A job of many short
+// segments (1 mm at 3000 mm/min, a zig-zag); character counting vs send-response:
+//  - machine-paced (time scale 1): the time the machine starves for data (gaps between moves);
+//  - link-paced (time scale 40: the machine could take lines faster than the link carries them):
+//    bytes per second delivered vs the link's rate (11520 B/s at 115200 baud, 10 bits a byte).
+//   crdbrd_bench_stream [--segments N]
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <string>
+
+#include "crdbrd/device/grbl_streamer.hpp"
+#include "crdbrd/device/program.hpp"
+#include "crdbrd/device/transport.hpp"
+#include "crdbrd/device/writer.hpp"
+#include "crdbrd/sim/grbl_simulator.hpp"
+#include "crdbrd/sim/host.hpp"
+
+using namespace crdbrd;
+using namespace crdbrd::device;
+
+namespace {
+
+MachineProgram zigzag(int segments) {
+  MachineProgram p;
+  p.profile = find_profile("grbl-diode-400");
+  for (auto& op : p.profile.operations) op.speed_mm_min = 3000, op.passes = 1;
+  p.moves.push_back({false, {10, 10}, layout::Operation::cut_outer, -1});
+  double x = 10, y = 10;
+  for (int i = 0; i < segments; ++i) {
+    // 1 mm moves turning 60 degrees left and right: every move a new line, no straight runs.
+    const double a = (i % 2 ? 30.0 : -30.0) * 3.14159265358979 / 180;
+    x += std::cos(a), y += std::sin(a);
+    if (x > 390) x = 10, y += 5;
+    p.moves.push_back({true, {x, y}, layout::Operation::cut_outer, 0});
+  }
+  p.moves.push_back({false, {0, 0}, layout::Operation::cut_outer, -1});
+  p.estimated_s = estimate_seconds(p);
+  return p;
+}
+
+void run(const char* label, const MachineProgram& prog, bool counting, double time_scale) {
+  sim::GrblOptions go;
+  sim::HostOptions ho;
+  ho.baud = 115200;
+  ho.time_scale = time_scale;
+  sim::Host host(std::make_unique<sim::GrblSimulator>(go), ho);
+  host.start();
+  auto t = open_transport(parse_device_uri("grbl:serial:" + host.device_path() + "?baud=115200"));
+  GrblStreamOptions so;
+  so.character_counting = counting;
+  GrblStreamer grbl(*t, so);
+  grbl.connect();
+  const ProgramText text = gcode_text(prog);
+  StreamControl control;
+  const auto t0 = std::chrono::steady_clock::now();
+  const StreamResult r = grbl.stream(prog, text, control);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  host.wait_idle(std::chrono::seconds(30));
+  const sim::Trace trace = host.trace();
+  host.stop();
+  // Starvation: simulated time between the end of one move and the start of the next.
+  double gaps = 0, motion = 0;
+  for (std::size_t i = 1; i < trace.segments.size(); ++i) {
+    gaps += std::max(0.0, trace.segments[i].t_start_s - trace.segments[i - 1].t_end_s);
+    motion += trace.segments[i].t_end_s - trace.segments[i].t_start_s;
+  }
+  const double bytes = static_cast<double>(text.text.size());
+  std::printf("%-34s %-8s %8.2f s wall %9.0f B/s (%5.1f %% of 11520) starved %7.3f s of %8.1f s machine time\n", label,
+              stream_outcome_name(r.outcome), wall, bytes / wall, 100 * bytes / wall / 11520, gaps, motion);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int segments = 1500;
+  for (int i = 1; i + 1 < argc; ++i)
+    if (!std::strcmp(argv[i], "--segments")) segments = std::atoi(argv[++i]);
+  const MachineProgram prog = zigzag(segments);
+  std::printf("%d segments of 1 mm at 3000 mm/min, %zu bytes of G-code, link 115200 baud\n", segments,
+              gcode_text(prog).text.size());
+  run("machine-paced, character counting", prog, true, 1);
+  run("machine-paced, send-response", prog, false, 1);
+  run("link-paced x40, character counting", prog, true, 40);
+  run("link-paced x40, send-response", prog, false, 40);
+  return 0;
+}

@@ -1,0 +1,248 @@
+// Cutting a sheet of a job folder: program, streamer, state and log, resume.
+#include "crdbrd/device/cut_job.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "crdbrd/device/grbl_streamer.hpp"
+#include "crdbrd/device/hpgl_streamer.hpp"
+#include "crdbrd/device/program.hpp"
+#include "crdbrd/device/transport.hpp"
+#include "crdbrd/device/writer.hpp"
+#include "crdbrd/layout/job.hpp"
+#include "crdbrd/planner/atomic_file.hpp"
+#include "crdbrd/planner/error.hpp"
+
+namespace crdbrd::device {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+std::string now_text() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// The contour a resume starts at when every move up to `last_move` (index into `prog.moves`)
+/// has been executed: the stroke of the first cut after it; strokes_total when none is left.
+int resume_stroke_after(const MachineProgram& prog, long last_move, int strokes_total) {
+  for (std::size_t i = static_cast<std::size_t>(std::max(0L, last_move + 1)); i < prog.moves.size(); ++i)
+    if (prog.moves[i].cut) return prog.moves[i].stroke;
+  return strokes_total;
+}
+
+/// The last move executed when every line up to `line` (0-based) has been: -1 for none.
+long last_move_through(const ProgramText& text, std::int64_t line) {
+  long m = -1;
+  for (std::int64_t i = 0; i <= line && i < static_cast<std::int64_t>(text.line_move.size()); ++i)
+    m = std::max<long>(m, text.line_move[static_cast<std::size_t>(i)]);
+  return m;
+}
+
+class Log {
+ public:
+  Log(const fs::path& file, const std::function<void(const CutEvent&)>& sink) : out_(file, std::ios::app), sink_(sink) {}
+  void operator()(const std::string& text) {
+    out_ << now_text() << " " << text << "\n";
+    out_.flush();
+    if (sink_) sink_(CutEvent{CutEvent::Kind::log, text, {}});
+  }
+
+ private:
+  std::ofstream out_;
+  const std::function<void(const CutEvent&)>& sink_;
+};
+
+}  // namespace
+
+CutReport run_cut(const CutOptions& o, StreamControl& control, const std::function<void(const CutEvent&)>& on_event) {
+  const fs::path dir(o.job_dir);
+  if (!fs::is_directory(dir))
+    throw Error(ExitCode::file_unreadable,
+                o.job_dir + ": no such job folder; make one with `crdbrd make MESH -o " + o.job_dir + "`");
+  const layout::Layout lay = layout::read_layout((dir / "layout.json").string());
+  const int sheets = static_cast<int>(lay.sheets.size());
+  if (o.sheet < 1 || o.sheet > sheets)
+    throw Error(ExitCode::usage, o.job_dir + ": the job has sheets 1 to " + std::to_string(sheets) + ", not " +
+                                     std::to_string(o.sheet));
+
+  // The device and its dialect.
+  if (o.device_uri.empty() && !o.dry_run)
+    throw Error(ExitCode::usage, "no device: give --device URI (e.g. grbl:serial:/dev/ttyUSB0, sim:grbl) or --dry-run");
+  DeviceUri uri;
+  if (!o.device_uri.empty()) uri = parse_device_uri(o.device_uri);
+
+  // The profile: given, else the one the job's programs were made with, else the built-in.
+  MachineProfile profile;
+  if (!o.profile.empty()) profile = find_profile(o.profile);
+  else if (fs::exists(dir / "profile.json")) profile = find_profile((dir / "profile.json").string());
+  else profile = find_profile(!o.device_uri.empty() && uri.dialect == Dialect::hpgl ? "hpgl-vinyl-600" : "grbl-diode-400");
+  const Dialect dialect = profile.kind == MachineKind::grbl_laser ? Dialect::grbl : Dialect::hpgl;
+  if (!o.device_uri.empty() && uri.dialect != dialect)
+    throw Error(ExitCode::usage, "profile " + profile.name + " is a " + machine_kind_name(profile.kind) + " but " +
+                                     o.device_uri + " speaks " + (uri.dialect == Dialect::grbl ? "grbl" : "hpgl") +
+                                     "; give a matching --profile");
+  if (o.dry_run) uri = parse_device_uri(dialect == Dialect::grbl ? "sim:grbl" : "sim:hpgl");
+
+  // The program, as `crdbrd program` made it (same profile, same sheet offset).
+  ProgramOptions po;
+  if (fs::exists(dir / "program.json")) {
+    try {
+      const json pj = json::parse(read_text(dir / "program.json"));
+      if (pj.contains("sheet_offset_mm")) po.sheet_offset_mm = {pj["sheet_offset_mm"][0], pj["sheet_offset_mm"][1]};
+    } catch (const json::exception& e) {
+      throw Error(ExitCode::bad_format, (dir / "program.json").string() + ": " + e.what() +
+                                            "; re-run `crdbrd program` or delete the file");
+    }
+  }
+  po.title = dir.filename().string() + " sheet " + std::to_string(o.sheet) + " of " + std::to_string(sheets);
+  const MachineProgram full = build_program(lay.sheets[static_cast<std::size_t>(o.sheet - 1)], profile, po);
+  const int strokes_total = static_cast<int>(full.toolpath.strokes.size());
+  const std::string stem = "sheet-" + std::to_string(o.sheet);
+
+  // Resume: from the state an earlier run left.
+  const fs::path state_file = dir / "cut-state.json";
+  int start_stroke = 0;
+  if (o.resume) {
+    if (!fs::exists(state_file))
+      throw Error(ExitCode::usage, o.job_dir + ": nothing to resume (no cut-state.json); start the cut without --resume");
+    json st;
+    try {
+      st = json::parse(read_text(state_file));
+    } catch (const json::exception& e) {
+      throw Error(ExitCode::bad_format, state_file.string() + ": " + e.what() + "; the state is damaged");
+    }
+    if (st.value("sheet", 0) != o.sheet)
+      throw Error(ExitCode::usage, o.job_dir + ": the interrupted cut is of sheet " + std::to_string(st.value("sheet", 0)) +
+                                       ", not " + std::to_string(o.sheet) + "; give --sheet " +
+                                       std::to_string(st.value("sheet", 0)));
+    if (st.value("status", "") == "done")
+      throw Error(ExitCode::usage, o.job_dir + ": sheet " + std::to_string(o.sheet) + " was cut completely; nothing to resume");
+    if (st.value("strokes_total", -1) != strokes_total || st.value("profile", "") != profile.name)
+      throw Error(ExitCode::usage, o.job_dir + ": the job or the profile changed since the interrupted cut (" +
+                                       std::to_string(st.value("strokes_total", -1)) + " contours with " +
+                                       st.value("profile", std::string("?")) + "); resume with the same profile");
+    start_stroke = st.value("resume_stroke", 0);
+  }
+  const MachineProgram run = o.resume ? resume_from(full, start_stroke) : full;
+  const ProgramText text = program_lines(run);
+
+  // The job keeps the full program, the profile, and the program being sent on a resume.
+  write_file_atomically((dir / (stem + profile.program_extension())).string(), program_text(full));
+  write_file_atomically((dir / "profile.json").string(), profile_to_json(profile));
+  if (o.resume) write_file_atomically((dir / (stem + ".resume" + profile.program_extension())).string(), text.text);
+
+  Log log(dir / "cut.log", on_event);
+  CutReport report;
+  report.strokes_total = strokes_total;
+  report.resume_stroke = start_stroke;
+  report.resumed = o.resume;
+  json state = {{"format", "crdbrd.cut-state"},
+                {"version", 1},
+                {"sheet", o.sheet},
+                {"device", uri.text},
+                {"profile", profile.name},
+                {"program", stem + profile.program_extension()},
+                {"strokes_total", strokes_total},
+                {"resume_stroke", start_stroke},
+                {"status", "running"},
+                {"started", now_text()},
+                {"updated", now_text()},
+                {"message", ""}};
+  auto save_state = [&] {
+    state["updated"] = now_text();
+    write_file_atomically(state_file.string(), state.dump(1) + "\n");
+  };
+
+  OpenOptions oo;
+  oo.profile = &profile;
+  oo.sim_time_scale = o.sim_time_scale;
+  oo.sim_baud = o.sim_baud;
+  std::unique_ptr<Transport> transport = open_transport(uri, oo);
+  report.device = transport->describe();
+  log((o.frame_only ? "framing sheet " : o.resume ? "resuming sheet " : "cutting sheet ") + std::to_string(o.sheet) +
+      " of " + o.job_dir + " on " + report.device + " with " + profile.name +
+      (o.resume ? " from contour " + std::to_string(start_stroke + 1) + " of " + std::to_string(strokes_total) : ""));
+
+  // Progress to the operator; and as each contour starts, every one before it is done: the state
+  // says a resume would start there (so even a killed crdbrd loses nothing).
+  int last_saved = start_stroke;
+  const auto on_progress = [&](const Progress& p) {
+    if (on_event) on_event(CutEvent{CutEvent::Kind::progress, "", p});
+    if (p.executing_line < 0 || p.executing_line >= static_cast<std::int64_t>(text.line_move.size())) return;
+    const long m = static_cast<long>(text.line_move[static_cast<std::size_t>(p.executing_line)]);
+    const int k = resume_stroke_after(run, m - 1, strokes_total);
+    if (k > last_saved) {
+      last_saved = k;
+      state["resume_stroke"] = k;
+      save_state();
+    }
+  };
+  StreamResult result;
+  if (dialect == Dialect::grbl) {
+    GrblStreamOptions go;
+    go.character_counting = !o.send_response;
+    go.force = o.force;
+    GrblStreamer grbl(*transport, go);
+    const GrblInfo& info = grbl.connect();
+    log("GRBL " + info.version + ", RX buffer " + std::to_string(info.rx_buffer_bytes) + " bytes, " +
+        std::to_string(info.planner_blocks) + " planner blocks");
+    grbl.check(run);  // refuses before anything moves
+    if (o.frame_only) {
+      result = grbl.frame(run, control);
+      log(std::string("frame ") + stream_outcome_name(result.outcome) + (result.message.empty() ? "" : ": " + result.message));
+      report.result = result;
+      return report;
+    }
+    save_state();
+    result = grbl.stream(run, text, control, on_progress);
+  } else {
+    if (o.frame_only) throw Error(ExitCode::usage, "framing is for lasers (GRBL); a plotter has no beam to keep off");
+    save_state();
+    HpglStreamer hpgl(*transport);
+    result = hpgl.stream(run, text, control, on_progress);
+  }
+
+  // Where a resume starts: after the last move known to be executed.
+  const int resume_at =
+      result.outcome == StreamOutcome::done
+          ? strokes_total
+          : std::max(start_stroke, resume_stroke_after(run, last_move_through(text, result.executed_through), strokes_total));
+  report.result = result;
+  report.resume_stroke = resume_at;
+  state["resume_stroke"] = resume_at;
+  state["status"] = result.outcome == StreamOutcome::done ? "done" : stream_outcome_name(result.outcome);
+  state["message"] = result.message;
+  save_state();
+  if (result.outcome == StreamOutcome::done) {
+    log("sheet " + std::to_string(o.sheet) + " done");
+  } else {
+    log(std::string(stream_outcome_name(result.outcome)) + (result.message.empty() ? "" : ": " + result.message) +
+        "; resume with `crdbrd cut " + o.job_dir + " --sheet " + std::to_string(o.sheet) + " --resume` from contour " +
+        std::to_string(resume_at + 1) + " of " + std::to_string(strokes_total));
+  }
+  const std::string trace = "sim-trace-" + std::to_string(o.sheet);
+  if (transport->save_trace(dir.string(), trace)) {
+    report.trace_stem = (dir / trace).string();
+    log("simulator trace: " + report.trace_stem + ".png");
+  }
+  return report;
+}
+
+}  // namespace crdbrd::device
