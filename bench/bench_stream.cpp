@@ -4,7 +4,7 @@
 //  - machine-paced (time scale 1): the time the machine starves for data (gaps between moves);
 //  - link-paced (time scale 40: the machine could take lines faster than the link carries them):
 //    bytes per second delivered vs the link's rate (11520 B/s at 115200 baud, 10 bits a byte).
-//   crdbrd_bench_stream [--segments N]
+//   crdbrd_bench_stream [--segments N] [--link-only]
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -77,13 +77,18 @@ void run(const char* label, const MachineProgram& prog, bool counting, double ti
 
 int main(int argc, char** argv) {
   int segments = 1500;
-  for (int i = 1; i + 1 < argc; ++i)
-    if (!std::strcmp(argv[i], "--segments")) segments = std::atoi(argv[++i]);
+  bool link_only = false;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--segments") && i + 1 < argc) segments = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--link-only")) link_only = true;
+  }
   const MachineProgram prog = zigzag(segments);
   std::printf("%d segments of 1 mm at 3000 mm/min, %zu bytes of G-code, link 115200 baud\n", segments,
               gcode_text(prog).text.size());
-  run("machine-paced, character counting", prog, true, 1);
-  run("machine-paced, send-response", prog, false, 1);
+  if (!link_only) {
+    run("machine-paced, character counting", prog, true, 1);
+    run("machine-paced, send-response", prog, false, 1);
+  }
   run("link-paced x40, character counting", prog, true, 40);
   run("link-paced x40, send-response", prog, false, 40);
   return 0;
