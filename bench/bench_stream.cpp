@@ -29,12 +29,17 @@ MachineProgram zigzag(int segments) {
   p.profile = find_profile("grbl-diode-400");
   for (auto& op : p.profile.operations) op.speed_mm_min = 3000, op.passes = 1;
   p.moves.push_back({false, {10, 10}, layout::Operation::cut_outer, -1});
-  double x = 10, y = 10;
+  double x = 10, y = 10, dir = 1;
   for (int i = 0; i < segments; ++i) {
-    // 1 mm moves turning 60 degrees left and right: every move a new line, no straight runs.
-    const double a = (i % 2 ? 30.0 : -30.0) * 3.14159265358979 / 180;
-    x += std::cos(a), y += std::sin(a);
-    if (x > 390) x = 10, y += 5;
+    // 1 mm moves turning 60 degrees left and right: every move a new line. At the bed's edge the
+    // zig-zag turns back (a 1 mm step up), so every move is 1 mm long.
+    if ((dir > 0 && x > 390) || (dir < 0 && x < 10)) {
+      dir = -dir;
+      y += 1;
+    } else {
+      const double a = (i % 2 ? 30.0 : -30.0) * 3.14159265358979 / 180;
+      x += dir * std::cos(a), y += std::sin(a);
+    }
     p.moves.push_back({true, {x, y}, layout::Operation::cut_outer, 0});
   }
   p.moves.push_back({false, {0, 0}, layout::Operation::cut_outer, -1});
@@ -68,9 +73,17 @@ void run(const char* label, const MachineProgram& prog, bool counting, double ti
     gaps += std::max(0.0, trace.segments[i].t_start_s - trace.segments[i - 1].t_end_s);
     motion += trace.segments[i].t_end_s - trace.segments[i].t_start_s;
   }
+  // Delivery: the program's bytes over the real time from the first move's start to the last
+  // move's start (each move starts once its line is in: the link's pace when the link is the
+  // limit). The wall time also holds the wait for the machine to report Idle at the end.
   const double bytes = static_cast<double>(text.text.size());
-  std::printf("%-34s %-8s %8.2f s wall %9.0f B/s (%5.1f %% of 11520) starved %7.3f s of %8.1f s machine time\n", label,
-              stream_outcome_name(r.outcome), wall, bytes / wall, 100 * bytes / wall / 11520, gaps, motion);
+  const double span_s = trace.segments.size() > 1
+                            ? (trace.segments.back().t_start_s - trace.segments.front().t_start_s) / time_scale
+                            : wall;
+  std::printf("%-34s %-8s %6.2f s wall, delivered %6.0f B/s over %5.2f s (%5.1f %% of 11520); starved %7.3f s of %6.1f s "
+              "machine time\n",
+              label, stream_outcome_name(r.outcome), wall, bytes / span_s, span_s, 100 * bytes / span_s / 11520, gaps,
+              motion);
 }
 
 }  // namespace

@@ -119,10 +119,9 @@ void Host::loop() {
   auto last = Clock::now();
   std::deque<std::pair<double, char>> inbound;  // (arrival, real seconds since t0; byte)
   std::string outbound;
-  double wire_free_at = 0;   // when the inbound line has sent its last queued byte
+  bool throttled = false;    // the last read took all the line could carry
+  double wire_free_at = 0;   // when the inbound line has carried its last queued byte
   double out_budget = 0;     // bytes the outbound line may carry now
-  double in_budget = 0;      // bytes the inbound line may carry now
-  auto in_last = Clock::now();
   std::int64_t received = 0;
   bool dropped = false;
   std::optional<Clock::time_point> reopen_at;
@@ -156,7 +155,8 @@ void Host::loop() {
       host_event("pty reopened");
     }
 
-    endpoint_->wait(busy ? 1 : 5);
+    if (throttled) std::this_thread::sleep_for(std::chrono::microseconds(200));
+    else endpoint_->wait(busy ? 1 : 5);
     if (endpoint_->take_connect_event()) {
       inbound.clear();
       outbound.clear();
@@ -173,16 +173,17 @@ void Host::loop() {
     // sender wrote ahead waits there, as in a UART's transmit queue, so XOFF stops it in time;
     // what arrives still arrives whether or not the core has room.
     std::string got;
+    // With a baud rate the line is a queue the bytes cross one after the other, 10 bits each:
+    // a byte arrives 10/baud s after the one before it, and no earlier than 10/baud s after it
+    // was read. Only about 2 ms of bytes are taken ahead of the line from the kernel; the rest
+    // waits there, as in a UART's transmit queue, so XOFF stops the sender in time.
     std::size_t max_read = std::numeric_limits<std::size_t>::max();
     if (baud > 0) {
-      const auto now_in = Clock::now();
-      in_budget = std::min(in_budget + std::chrono::duration<double>(now_in - in_last).count() * baud / 10.0,
-                           std::max(16.0, baud / 10.0 * 0.02));
-      in_last = now_in;
-      max_read = static_cast<std::size_t>(in_budget);
+      const double ahead = std::max(4.0, baud / 10.0 * 0.002);
+      max_read = inbound.size() >= ahead ? 0 : static_cast<std::size_t>(ahead) - inbound.size();
     }
-    endpoint_->read_available(got, max_read);
-    if (baud > 0) in_budget -= static_cast<double>(got.size());
+    if (max_read > 0) endpoint_->read_available(got, max_read);
+    throttled = baud > 0 && got.size() >= max_read;  // more may wait in the kernel: do not spin on poll
     if (was_connected && !endpoint_->connected()) {
       host_event("disconnect");
       outbound.clear();
