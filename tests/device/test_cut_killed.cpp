@@ -107,6 +107,43 @@ TEST(CutCli, KilledMidJobThenResumedCutsEverything) {
   fs::remove_all(job);
 }
 
+TEST(CutCli, CtrlCHoldsThenASecondCtrlCAbortsWithTheBeamOff) {
+  const fs::path job = device_test::job_copy("ctrl_c");
+  const pid_t cut = spawn("cut " + quote(job.string()) + " --profile grbl-co2-600 --dry-run --time-scale 5",
+                          job / "cut.out");
+  // Wait until it cuts (a contour done), then Ctrl-C twice.
+  for (int i = 0; i < 400; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    try {
+      if (fs::exists(job / "cut-state.json") &&
+          nlohmann::json::parse(layout_test::read_file(job / "cut-state.json")).value("resume_stroke", 0) > 0)
+        break;
+    } catch (...) {
+    }
+  }
+  ::kill(cut, SIGINT);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::string held = layout_test::read_file(job / "cut.out");
+  ::kill(cut, SIGINT);
+  EXPECT_EQ(wait_exit(cut), 13) << layout_test::read_file(job / "cut.out");  // interrupted
+  EXPECT_NE(held.find("paused (feed hold)"), std::string::npos) << held;
+  const std::string out = layout_test::read_file(job / "cut.out");
+  EXPECT_NE(out.find("aborting"), std::string::npos) << out;
+  EXPECT_NE(out.find("--resume"), std::string::npos) << out;
+  EXPECT_EQ(nlohmann::json::parse(layout_test::read_file(job / "cut-state.json"))["status"], "aborted");
+  // The simulated laser's trace: no burn after the abort's reset.
+  const auto trace = nlohmann::json::parse(layout_test::read_file(job / "sim-trace-1.json"));
+  double reset_t = -1;
+  for (const auto& e : trace.at("events"))
+    if (e.at("text").get<std::string>().find("reset") != std::string::npos) reset_t = e.at("t_s").get<double>();
+  ASSERT_GE(reset_t, 0) << "the abort soft-resets the machine";
+  for (const auto& sgm : trace.at("segments")) {
+    if (!sgm.at("on").get<bool>()) continue;
+    EXPECT_LE(sgm.at("t_start_s").get<double>(), reset_t) << "a burn after the reset";
+  }
+  fs::remove_all(job);
+}
+
 TEST(CutCli, ExitCodesAndMessages) {
   const fs::path job = device_test::job_copy("cut_cli");
   auto cut = [&](const std::string& args) { return layout_test::run(quote(bin()) + " cut " + quote(job.string()) + " " + args); };
