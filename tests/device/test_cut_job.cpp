@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "crdbrd/device/cut_job.hpp"
+#include "crdbrd/device/program.hpp"
 #include "crdbrd/layout/job.hpp"
 #include "crdbrd/sim/grbl_simulator.hpp"
 #include "crdbrd/sim/host.hpp"
@@ -79,8 +80,10 @@ TEST(CutJob, RealJobOnTheSimulatedLaserEndToEnd) {
 
 /// Runs the first cut with `first` (a device URI) until it ends (or `abort_after` passes and the
 /// operator aborts), then resumes on a fresh simulated laser; checks that the two runs together
-/// cut the layout and overlap in at most one contour.
-void interrupt_and_resume(const std::string& name, sim::Faults faults, double abort_after_s) {
+/// cut the layout and overlap in at most one contour — plus, when the link was lost, what the
+/// machine still ran from its queue after the loss (`queued_moves` moves: GRBL's 15 planner
+/// blocks and the lines in its 128-byte RX buffer), which nobody could see.
+void interrupt_and_resume(const std::string& name, sim::Faults faults, double abort_after_s, int queued_moves) {
   const fs::path job = device_test::job_copy(name);
   auto first = laser(faults, 60);
   CutOptions o;
@@ -139,20 +142,37 @@ void interrupt_and_resume(const std::string& name, sim::Faults faults, double ab
     if (p.line.closed) l += norm(p.line.points.front() - p.line.points.back());
     longest = std::max(longest, l);
   }
-  EXPECT_LE(device_test::total_length(again), longest + 1.0)
-      << "cut twice: " << device_test::total_length(again) << " mm; longest contour " << longest << " mm";
+  // The longest run of `queued_moves` consecutive cut moves of the program.
+  double queued = 0;
+  if (queued_moves > 0) {
+    const MachineProgram prog = build_program(lay.sheets[0], find_profile("grbl-co2-600"));
+    std::vector<double> cut_lengths;
+    Vec2 at{0, 0};
+    for (const Move& m : prog.moves) {
+      if (m.cut) cut_lengths.push_back(norm(m.to - at));
+      at = m.to;
+    }
+    for (std::size_t i = 0; i + static_cast<std::size_t>(queued_moves) <= cut_lengths.size(); ++i) {
+      double sum = 0;
+      for (int k = 0; k < queued_moves; ++k) sum += cut_lengths[i + static_cast<std::size_t>(k)];
+      queued = std::max(queued, sum);
+    }
+  }
+  EXPECT_LE(device_test::total_length(again), longest + queued + 1.0)
+      << "cut twice: " << device_test::total_length(again) << " mm; longest contour " << longest
+      << " mm, longest run of " << queued_moves << " queued moves " << queued << " mm";
   EXPECT_EQ(state_of(job)["status"], "done");
   fs::remove_all(job);
 }
 
 TEST(CutJob, AbortThenResumeCutsEverythingAtMostOneContourTwice) {
-  interrupt_and_resume("cut_abort", {}, 1.0);
+  interrupt_and_resume("cut_abort", {}, 1.0, 0);
 }
 
-TEST(CutJob, LostLinkThenResumeCutsEverythingAtMostOneContourTwice) {
+TEST(CutJob, LostLinkThenResumeCutsEverythingAtMostOneContourAndTheQueueTwice) {
   sim::Faults f;
   f.drop_after_bytes = 30000;  // about a third of the program
-  interrupt_and_resume("cut_lost", f, 0);
+  interrupt_and_resume("cut_lost", f, 0, 15 + 127 / 5);
 }
 
 TEST(CutJob, RefusalsComeBeforeAnythingMoves) {
