@@ -370,15 +370,21 @@ TEST(GrblStreamer, ErrorStopsTheJobDecodedAtItsLine) {
     const sim::Trace t = rig.host->trace();
     // The beam is off from the reset on; the lines after the bad one that GRBL ran before the
     // reset reached it (its RX buffer had them: the reason for the reset) are few.
+    // With character counting the streamer resets only when lines after the bad one were in
+    // flight at the error; under load it may have had only the bad line out (then it is the
+    // send-response case: nothing after it was sent, the planned moves finish).
+    const bool reset_on_error = t.counters.resets > 1;  // the first is the reset on connect
     const double reset_at = last_reset_time(t);
     int spilled = 0;
     for (const auto& s : t.segments) {
-      if (cc) {
+      if (cc && reset_on_error) {
         EXPECT_FALSE(s.on && s.t_start_s >= reset_at) << "a burn after the reset";
       }
       if (s.line > base + static_cast<std::int64_t>(bad) + 1) ++spilled;
     }
-    if (cc) {
+    if (cc && !reset_on_error) {
+      EXPECT_EQ(spilled, 0) << "no reset: then nothing after the bad line was sent";
+    } else if (cc) {
       EXPECT_GT(reset_at, 0);
       // At most what fitted in the RX buffer after the bad line.
       int fit = 0;
