@@ -94,7 +94,16 @@ void interrupt_and_resume(const std::string& name, sim::Faults faults, double ab
   std::thread aborter;
   if (abort_after_s > 0)
     aborter = std::thread([&] {
+      // The operator aborts once some contours are done (the state says so), at the latest
+      // after abort_after_s more seconds.
       std::this_thread::sleep_for(std::chrono::duration<double>(abort_after_s));
+      for (int i = 0; i < 400; ++i) {
+        try {
+          if (fs::exists(job / "cut-state.json") && state_of(job).value("resume_stroke", 0) >= 3) break;
+        } catch (...) {
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(25));
+      }
       control.abort = true;
     });
   const CutReport r1 = run_cut(o, control);
@@ -166,7 +175,7 @@ void interrupt_and_resume(const std::string& name, sim::Faults faults, double ab
 }
 
 TEST(CutJob, AbortThenResumeCutsEverythingAtMostOneContourTwice) {
-  interrupt_and_resume("cut_abort", {}, 1.0, 0);
+  interrupt_and_resume("cut_abort", {}, 0.2, 0);
 }
 
 TEST(CutJob, LostLinkThenResumeCutsEverythingAtMostOneContourAndTheQueueTwice) {
