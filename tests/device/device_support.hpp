@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "crdbrd/layout/layout.hpp"
 #include "crdbrd/planner/error.hpp"
 #include "readers.hpp"
 
@@ -32,6 +33,14 @@ crdbrd::Error thrown(F&& f) {
   }
   ADD_FAILURE() << "no crdbrd::Error thrown";
   return crdbrd::Error(crdbrd::ExitCode::ok, "");
+}
+
+inline bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+/// A closed axis-aligned rectangle path of a sheet (sheet mm).
+inline crdbrd::layout::SheetPath square(crdbrd::layout::Operation op, int piece, double x0, double y0, double x1,
+                                        double y1) {
+  return {op, piece, {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}, true}};
 }
 
 struct P {

@@ -17,9 +17,7 @@ using layout::Operation;
 using device_test::P;
 using device_test::Seg;
 
-layout::SheetPath square(Operation op, int piece, double x0, double y0, double x1, double y1) {
-  return {op, piece, {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}, true}};
-}
+using device_test::square;
 
 layout::Sheet one_square(double x0 = 10, double y0 = 10, double side = 40) {
   layout::Sheet s;

@@ -17,9 +17,7 @@ using namespace crdbrd;
 using namespace crdbrd::device;
 using layout::Operation;
 
-layout::SheetPath square(Operation op, int piece, double x0, double y0, double x1, double y1) {
-  return {op, piece, {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}, true}};
-}
+using device_test::square;
 layout::SheetPath label(int piece, double x, double y) {
   return {Operation::score, piece, {{{x, y}, {x + 3, y + 4}, {x + 6, y}}, false}};
 }

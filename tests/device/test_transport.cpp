@@ -16,6 +16,7 @@
 #include "crdbrd/sim/grbl_simulator.hpp"
 #include "crdbrd/sim/host.hpp"
 #include "crdbrd/sim/hpgl_simulator.hpp"
+#include "device_support.hpp"
 
 namespace {
 
@@ -54,19 +55,8 @@ void wait_connected(sim::Host& h) {
   while (!h.connected() && Clock::now() < deadline) std::this_thread::sleep_for(2ms);
 }
 
-/// The Error `f` throws (a test failure if none).
-template <class F>
-Error thrown(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no crdbrd::Error thrown";
-  return Error(ExitCode::ok, "");
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using device_test::contains;
+using device_test::thrown;
 
 // ---- serial over a pty ---------------------------------------------------------------------------
 

@@ -8,6 +8,7 @@
 #include "crdbrd/device/transport.hpp"
 #include "crdbrd/device/usb.hpp"
 #include "crdbrd/planner/error.hpp"
+#include "device_support.hpp"
 
 namespace {
 
@@ -17,18 +18,8 @@ using namespace crdbrd::device;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-template <class F>
-Error thrown(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no crdbrd::Error thrown";
-  return Error(ExitCode::ok, "");
-}
-
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using device_test::contains;
+using device_test::thrown;
 
 TEST(UsbLibusb, EnumerationNeverThrows) {
   std::vector<DeviceInfo> devices;

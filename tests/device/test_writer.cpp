@@ -24,9 +24,7 @@ namespace fs = std::filesystem;
 layout::Sheet mixed_sheet() {
   layout::Sheet s;
   s.width_mm = 300, s.height_mm = 200;
-  auto sq = [](Operation op, int piece, double x0, double y0, double x1, double y1) {
-    return layout::SheetPath{op, piece, {{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}, true}};
-  };
+  const auto sq = device_test::square;
   s.paths = {{Operation::score, 1, {{{12.3456, 15}, {14, 18.5}, {16.25, 15}}, false}},
              sq(Operation::cut_inner, 1, 20, 20, 40, 40), sq(Operation::cut_outer, 1, 5.5, 5.5, 60.125, 60),
              sq(Operation::cut_outer, 2, 100, 10, 180.333, 90)};
