@@ -100,12 +100,16 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
                                      "; give a matching --profile");
   if (o.dry_run) uri = parse_device_uri(dialect == Dialect::grbl ? "sim:grbl" : "sim:hpgl");
 
-  // The program, as `crdbrd program` made it (same profile, same sheet offset).
+  // The program, as `crdbrd program` made it (same profile, sheet offset and cut-order options).
   ProgramOptions po;
   if (fs::exists(dir / "program.json")) {
     try {
       const json pj = json::parse(read_text(dir / "program.json"));
       if (pj.contains("sheet_offset_mm")) po.sheet_offset_mm = {pj["sheet_offset_mm"][0], pj["sheet_offset_mm"][1]};
+      if (pj.contains("toolpath")) {
+        po.toolpath.optimize = pj["toolpath"].value("optimize", true);
+        po.toolpath.merge_shared_edges = pj["toolpath"].value("merge_shared_edges", false);
+      }
     } catch (const json::exception& e) {
       throw Error(ExitCode::bad_format, (dir / "program.json").string() + ": " + e.what() +
                                             "; re-run `crdbrd program` or delete the file");

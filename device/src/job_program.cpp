@@ -59,6 +59,8 @@ std::vector<SheetProgramInfo> write_job_programs(const std::string& job_dir, con
   j["profile"] = profile.name;
   j["kind"] = machine_kind_name(profile.kind);
   j["sheet_offset_mm"] = {options.sheet_offset_mm.x, options.sheet_offset_mm.y};
+  // What `crdbrd cut` needs to rebuild the same programs (the profile is in profile.json).
+  j["toolpath"] = {{"optimize", options.toolpath.optimize}, {"merge_shared_edges", options.toolpath.merge_shared_edges}};
   nlohmann::json sheets = nlohmann::json::array();
   auto r1 = [](double v) { return std::round(v * 10) / 10; };
   for (const auto& i : infos)

@@ -147,8 +147,13 @@ TEST(CutCli, CtrlCHoldsThenASecondCtrlCAbortsWithTheBeamOff) {
 TEST(CutCli, ExitCodesAndMessages) {
   const fs::path job = device_test::job_copy("cut_cli");
   auto cut = [&](const std::string& args) { return layout_test::run(quote(bin()) + " cut " + quote(job.string()) + " " + args); };
-  auto r = cut("--profile grbl-co2-600 --dry-run --time-scale 400 -q");
+  // The cut sends the program `crdbrd program` wrote, with its options (here --keep-order).
+  auto r = layout_test::run(quote(bin()) + " program " + quote(job.string()) + " --profile grbl-co2-600 --keep-order -q");
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const std::string programmed = layout_test::read_file(job / "sheet-1.gcode");
+  r = cut("--dry-run --time-scale 400 -q");
   EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_TRUE(layout_test::read_file(job / "sheet-1.gcode") == programmed) << "cut rebuilt another program";
   EXPECT_TRUE(fs::exists(job / "sim-trace-1.png"));
   r = cut("--profile grbl-co2-600 --dry-run --time-scale 400 --json");
   EXPECT_EQ(r.exit_code, 0) << r.out;
