@@ -35,3 +35,9 @@ crdbrd_warnings(crdbrd_bench_toolpath)
 add_executable(crdbrd_bench_stream bench_stream.cpp)
 target_link_libraries(crdbrd_bench_stream PRIVATE crdbrd::device crdbrd::sim crdbrd::layout crdbrd::planner)
 crdbrd_warnings(crdbrd_bench_stream)
+
+# Plane-quality sampling (§6.2): the full plane space on bunny00 and refined_elephant.
+add_executable(crdbrd_bench_quality bench_quality.cpp)
+target_link_libraries(crdbrd_bench_quality PRIVATE crdbrd::planner)
+target_compile_definitions(crdbrd_bench_quality PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
+crdbrd_warnings(crdbrd_bench_quality)

@@ -520,7 +520,10 @@ std::vector<Candidate> make_candidates(const Mesh& mesh, const std::vector<Sampl
 
 std::string options_summary(const PlanOptions& o) {
   std::ostringstream s;
-  s << "--grid " << o.grid.x << "x" << o.grid.y << "x" << o.grid.z;
+  if (o.quality_planes > 0)
+    s << "--planes quality:" << o.quality_planes << "+grid:" << o.grid.x << "x" << o.grid.y << "x" << o.grid.z;
+  else
+    s << "--grid " << o.grid.x << "x" << o.grid.y << "x" << o.grid.z;
   for (const auto& p : o.manual_planes)
     s << " --plane " << p.normal.x << "," << p.normal.y << "," << p.normal.z << "," << p.offset;
   s << " --thickness " << o.thickness_mm << " --clearance " << o.clearance_mm << " --beam " << o.beam
@@ -546,9 +549,32 @@ PlanResult plan(const Mesh& mesh, const PlanOptions& o) {
   s.jp = {o.thickness_mm, o.clearance_mm, o.min_connection_mm > 0 ? o.min_connection_mm : 2 * o.thickness_mm};
   s.mode = o.clip;
 
-  std::vector<SamplePlane> planes = grid_planes(mesh, o.grid);
-  for (const auto& p : o.manual_planes) planes.push_back({p, "manual"});
-  if (planes.empty()) throw Error(ExitCode::usage, "no planes: give --grid N and/or --plane nx,ny,nz,d");
+  std::vector<SamplePlane> sampled;
+  if (o.quality_planes > 0) {
+    QualityOptions q = o.quality;
+    q.max_planes = o.quality_planes;
+    q.min_crossing_mm = s.jp.min_connection_mm;
+    if (o.progress && !q.progress)
+      q.progress = [&](double f) { return o.progress("plane quality", f); };
+    result.quality = quality_planes(mesh, q);
+    for (const auto& p : result.quality.planes) sampled.push_back({p.plane, "quality"});
+  }
+  for (auto& p : grid_planes(mesh, o.grid)) sampled.push_back(std::move(p));
+  for (const auto& p : o.manual_planes) sampled.push_back({p, "manual"});
+  // A plane within a board thickness of an earlier one at nearly the same angle would only
+  // collide with it (a grid plane next to a skeleton plane): keep the first.
+  std::vector<SamplePlane> planes;
+  for (const auto& p : sampled) {
+    bool twin = false;
+    for (const auto& q : planes) {
+      const double c = dot(p.plane.normal, q.plane.normal);
+      if (std::fabs(c) > std::cos(3.0 * 3.14159265358979323846 / 180) &&
+          std::fabs(p.plane.offset - (c > 0 ? 1 : -1) * q.plane.offset) < o.thickness_mm)
+        twin = true;
+    }
+    if (!twin) planes.push_back(p);
+  }
+  if (planes.empty()) throw Error(ExitCode::usage, "no planes: give --grid N, --planes quality:N and/or --plane nx,ny,nz,d");
   result.planes = planes.size();
   const auto t1 = Clock::now();
   result.timings.sampling_s = std::chrono::duration<double>(t1 - t0).count();

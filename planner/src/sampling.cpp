@@ -71,6 +71,42 @@ GridSpec parse_grid_spec(const std::string& text) {
                                    "': expected N or NxMxK with whole numbers 0..64 (planes per axis), e.g. --grid 8 or --grid 6x4x8");
 }
 
+PlaneSpec parse_plane_spec(const std::string& text) {
+  const std::string hint = "--planes '" + text +
+                           "': expected terms joined by '+': quality:N (N skeleton planes, 1..64) and/or grid:N or "
+                           "grid:NxMxK, e.g. --planes quality:8 or --planes quality:6+grid:4";
+  PlaneSpec spec;
+  bool seen_quality = false, seen_grid = false;
+  std::size_t pos = 0;
+  if (text.empty()) throw Error(ExitCode::usage, hint);
+  while (pos <= text.size()) {
+    const std::size_t plus = std::min(text.find('+', pos), text.size());
+    const std::string term = text.substr(pos, plus - pos);
+    const std::size_t colon = term.find(':');
+    if (colon == std::string::npos) throw Error(ExitCode::usage, hint);
+    const std::string kind = term.substr(0, colon), value = term.substr(colon + 1);
+    if (kind == "quality" && !seen_quality) {
+      int n = 0;
+      if (!parse_int(value, n) || n < 1 || n > 64) throw Error(ExitCode::usage, hint);
+      spec.quality = n;
+      seen_quality = true;
+    } else if (kind == "grid" && !seen_grid) {
+      try {
+        spec.grid = parse_grid_spec(value);
+      } catch (const Error&) {
+        throw Error(ExitCode::usage, hint);
+      }
+      seen_grid = true;
+    } else {
+      throw Error(ExitCode::usage, hint);
+    }
+    pos = plus + 1;
+  }
+  if (spec.quality == 0 && !spec.grid.any())
+    throw Error(ExitCode::usage, "--planes '" + text + "' gives no planes; e.g. --planes quality:8");
+  return spec;
+}
+
 Plane parse_plane(const std::string& text) {
   Plane p;
   if (!to_plane(split_numbers(text), p))

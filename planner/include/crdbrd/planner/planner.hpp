@@ -7,6 +7,7 @@
 
 #include "crdbrd/planner/design.hpp"
 #include "crdbrd/planner/mesh.hpp"
+#include "crdbrd/planner/quality.hpp"
 #include "crdbrd/planner/sampling.hpp"
 
 namespace crdbrd {
@@ -19,6 +20,11 @@ enum class ClipMode {
 
 struct PlanOptions {
   GridSpec grid{4, 4, 4};
+  /// §6.2: this many skeleton planes chosen by plane quality, before the grid's (0 = none).
+  int quality_planes = 0;
+  /// Settings of the quality sampling; max_planes and min_crossing_mm are set by plan() from
+  /// quality_planes and the minimal connection.
+  QualityOptions quality;
   std::vector<Plane> manual_planes;
   double thickness_mm = 3.0;
   double clearance_mm = 0.0;        ///< added to the slit width; negative for a press fit
@@ -47,6 +53,7 @@ struct PlanResult {
   PlanTimings timings;
   std::size_t planes = 0;       ///< planes sampled
   std::size_t candidates = 0;   ///< slice components considered
+  QualityResult quality;        ///< the plane-quality sampling's figures (when quality_planes > 0)
   double inserted_area_percent() const {
     return design.candidate_area_mm2 > 0 ? 100.0 * design.inserted_area_mm2 / design.candidate_area_mm2
                                          : 0.0;

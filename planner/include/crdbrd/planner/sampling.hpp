@@ -24,6 +24,16 @@ struct GridSpec {
 /// Parses "N" (N on every axis) or "NxMxK". Throws Error(usage) on anything else.
 GridSpec parse_grid_spec(const std::string& text);
 
+/// A plane-sampling recipe: `--planes quality:N+grid:M` (§6.2 skeleton planes, then the grid).
+struct PlaneSpec {
+  int quality = 0;  ///< skeleton planes by plane quality
+  GridSpec grid;    ///< planes per axis
+};
+
+/// Parses terms joined by '+': "quality:N" (N = 1..64) and "grid:N" or "grid:NxMxK", each at most
+/// once, e.g. "quality:8", "quality:6+grid:4", "grid:8". Throws Error(usage).
+PlaneSpec parse_plane_spec(const std::string& text);
+
 /// Parses "nx,ny,nz,d" (the plane nx*x+ny*y+nz*z = d in design millimetres; the normal is
 /// normalised and d scaled with it). Throws Error(usage).
 Plane parse_plane(const std::string& text);
