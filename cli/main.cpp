@@ -18,6 +18,7 @@
 #include "crdbrd/planner/planner.hpp"
 #include "crdbrd/planner/sampling.hpp"
 #include "cut.hpp"
+#include "render.hpp"
 #include "simulate.hpp"
 
 namespace {
@@ -30,6 +31,8 @@ struct PlanArgs {
   double size_mm = 200;
   double scale = 0;
   std::string grid = "4";
+  std::string plane_spec;  // --planes quality:N+grid:M
+  int quality_normals = 4000, quality_offsets = 100, quality_resolution = 160;
   std::vector<std::string> planes;
   std::string planes_file;
   double gather_mm = 0;
@@ -71,7 +74,19 @@ void add_plan_options(CLI::App& cmd, PlanArgs& a, bool design_output) {
                    ->capture_default_str()->check(positive());
   cmd.add_option("--scale", a.scale, "Multiply the mesh coordinates by F instead of --size (file units -> mm)")
       ->excludes(size)->check(positive());
-  cmd.add_option("--grid", a.grid, "Axis-aligned planes per axis: N or NxMxK (§6.1); 0 for none")->capture_default_str();
+  auto* grid = cmd.add_option("--grid", a.grid, "Axis-aligned planes per axis: N or NxMxK (§6.1); 0 for none")
+                   ->capture_default_str();
+  cmd.add_option("--planes", a.plane_spec,
+                 "Plane sampling: quality:N (N skeleton planes by plane quality, §6.2), grid:N|NxMxK, or "
+                 "both joined by '+', e.g. quality:6+grid:4 (instead of --grid)")
+      ->excludes(grid);
+  cmd.add_option("--quality-normals", a.quality_normals, "Plane quality: normal directions sampled on the sphere")
+      ->capture_default_str()->check(CLI::Range(2, 200000));
+  cmd.add_option("--quality-offsets", a.quality_offsets, "Plane quality: offsets per direction")
+      ->capture_default_str()->check(CLI::Range(1, 10000));
+  cmd.add_option("--quality-resolution", a.quality_resolution,
+                 "Plane quality: image pixels across the bounding sphere per direction")
+      ->capture_default_str()->check(CLI::Range(8, 4096));
   cmd.add_option("--plane", a.planes, "A manual plane nx,ny,nz,d (mm, design coordinates: centred mesh); repeatable");
   cmd.add_option("--planes-file", a.planes_file, "File of manual planes, one 'nx,ny,nz,d' per line");
   cmd.add_option("--gather", a.gather_mm, "Project the surface within MM of each plane into its slice (§4.4)")
@@ -103,7 +118,16 @@ Design plan_design(PlanArgs& a, const std::string& design_path) {
   for (const auto& w : report.warnings) std::cerr << "crdbrd: warning: " << a.mesh << ": " << w << "\n";
 
   PlanOptions o;
-  o.grid = parse_grid_spec(a.grid);
+  if (!a.plane_spec.empty()) {
+    const PlaneSpec spec = parse_plane_spec(a.plane_spec);
+    o.grid = spec.grid;
+    o.quality_planes = spec.quality;
+  } else {
+    o.grid = parse_grid_spec(a.grid);
+  }
+  o.quality.normals = a.quality_normals;
+  o.quality.offsets = a.quality_offsets;
+  o.quality.resolution = a.quality_resolution;
   for (const auto& p : a.planes) o.manual_planes.push_back(parse_plane(p));
   if (!a.planes_file.empty())
     for (const auto& p : read_planes_file(a.planes_file)) o.manual_planes.push_back(p);
@@ -127,6 +151,9 @@ Design plan_design(PlanArgs& a, const std::string& design_path) {
     const BBox3 b = mesh.bounds();
     std::printf("mesh        %s: %zu triangles, %.1f x %.1f x %.1f mm\n", a.mesh.c_str(), mesh.triangles.size(),
                 b.size().x, b.size().y, b.size().z);
+    if (o.quality_planes > 0)
+      std::printf("quality     %zu skeleton planes from %zu candidates (%.1f s, %.0f candidates/s)\n",
+                  r.quality.planes.size(), r.quality.candidates, r.quality.total_s, r.quality.candidates_per_s());
     std::printf("planes      %zu sampled, %zu candidate polygons\n", r.planes, r.candidates);
     std::printf("pieces      %zu, thickness %.2f mm\n", r.design.pieces.size(), r.design.thickness_mm);
     std::printf("area        %.0f of %.0f mm² inserted (%.1f %%)\n", r.design.inserted_area_mm2,
@@ -377,6 +404,8 @@ int main(int argc, char** argv) {
   CLI::App* devices_cmd = cli::add_devices_command(app, devices_json);
   cli::SimulateArgs simulate_args;
   CLI::App* simulate_cmd = cli::add_simulate_command(app, simulate_args);
+  cli::RenderArgs render_args;
+  CLI::App* render_cmd = cli::add_render_command(app, render_args);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -393,6 +422,7 @@ int main(int argc, char** argv) {
     if (*program_cmd) return run_program(program_args);
     if (*profiles_cmd) return run_profiles(profiles_show);
     if (*simulate_cmd) return cli::run_simulate(simulate_args);
+    if (*render_cmd) return cli::run_render(render_args);
   } catch (const Error& e) {
     std::cerr << "crdbrd: error: " << e.what() << "\n";
     return e.exit_code();

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "assembly_view.hpp"
+#include "cairo_util.hpp"
 #include "crdbrd/layout/render.hpp"
 #include "crdbrd/planner/error.hpp"
 
@@ -23,25 +24,10 @@ namespace {
 constexpr double kPtPerMm = 72.0 / 25.4;
 constexpr double kA4LandscapeW = 297 * kPtPerMm, kA4LandscapeH = 210 * kPtPerMm;
 
-struct SurfaceDeleter {
-  void operator()(cairo_surface_t* s) const { cairo_surface_destroy(s); }
-};
-struct ContextDeleter {
-  void operator()(cairo_t* c) const { cairo_destroy(c); }
-};
-using SurfacePtr = std::unique_ptr<cairo_surface_t, SurfaceDeleter>;
-using ContextPtr = std::unique_ptr<cairo_t, ContextDeleter>;
-
-cairo_status_t append_to_string(void* closure, const unsigned char* data, unsigned int length) {
-  static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
-  return CAIRO_STATUS_SUCCESS;
-}
-
-void check(cairo_status_t status, const char* what) {
-  if (status != CAIRO_STATUS_SUCCESS)
-    throw Error(ExitCode::write_failed,
-                std::string(what) + ": Cairo failed: " + cairo_status_to_string(status));
-}
+using detail::append_to_string;
+using detail::check;
+using detail::ContextPtr;
+using detail::SurfacePtr;
 
 void set_rgb(cairo_t* cr, detail::Rgb c) { cairo_set_source_rgb(cr, c.r, c.g, c.b); }
 

@@ -76,6 +76,16 @@ class CliTest : public ::testing::Test {
     return (fs::path(d && *d ? d : CRDBRD_TEST_DATA_DEFAULT) / name).string();
   }
 
+  /// The elephant planned into dir_/design.json (grid 4: quick), once per test.
+  std::string elephant_design() {
+    const std::string path = (dir_ / "design.json").string();
+    if (!fs::exists(path)) {
+      const Result r = run("plan " + shell_quote(mesh("elephant.off")) + " --grid 4 -q -o " + shell_quote(path));
+      EXPECT_EQ(r.exit_code, 0) << r.err;
+    }
+    return path;
+  }
+
   /// The elephant made into a job on one 600 x 400 sheet (grid 4, 1 s of nesting), once per test.
   std::string elephant_job() {
     const fs::path j = dir_ / "job";

@@ -20,15 +20,7 @@ constexpr int kUsage = 2, kFileUnreadable = 3, kBadFormat = 4, kBadDesign = 8, k
 
 class CliLayout : public cli_support::CliTest {
  protected:
-  /// The elephant planned once per test (grid 4: quick) into dir_/design.json.
-  std::string design() {
-    const std::string path = (dir_ / "design.json").string();
-    if (!fs::exists(path)) {
-      const Result r = run("plan " + shell_quote(mesh("elephant.off")) + " --grid 4 -q -o " + shell_quote(path));
-      EXPECT_EQ(r.exit_code, 0) << r.err;
-    }
-    return path;
-  }
+  std::string design() { return elephant_design(); }
   std::string job() const { return (dir_ / "job").string(); }
   Result layout(const std::string& options) {
     return run("layout " + shell_quote(design()) + " -o " + shell_quote(job()) + " --nest-time 1 " + options);

@@ -2,7 +2,7 @@
 file(GLOB LAYOUT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${LAYOUT_TESTS})
   get_filename_component(name ${src} NAME_WE)
-  crdbrd_test(layout_${name} SOURCES ${src} LIBS crdbrd::layout crdbrd::planner)
+  crdbrd_test(layout_${name} SOURCES ${src} LIBS crdbrd::layout crdbrd::planner PkgConfig::CAIRO)
   target_include_directories(layout_${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests/planner
                                                     ${CMAKE_SOURCE_DIR}/tests/cli)
   target_compile_definitions(layout_${name} PRIVATE

@@ -12,7 +12,9 @@
 #include <clocale>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -21,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include <cairo.h>
 #include <dxflib/dl_creationadapter.h>
 #include <dxflib/dl_dxf.h>
 #include <nlohmann/json.hpp>
@@ -30,6 +33,7 @@
 #include "readers.hpp"
 #include "crdbrd/layout/render.hpp"
 #include "crdbrd/planner/design.hpp"
+#include "crdbrd/planner/error.hpp"
 
 namespace {
 
@@ -547,6 +551,218 @@ TEST(RenderDesignFile, WritesEveryOutput) {
     timed("sheet-" + n + ".png", [&] { return sheet_png(layout, i); });
   }
   timed("preview.pdf", [&] { return preview_pdf(layout, design); });
+}
+
+// ------------------------------------------------------------------------------------------------
+// The model picture (design_png / design_svg / design_pdf)
+
+/// A PNG decoded by Cairo: 0xRRGGBB per pixel, row by row.
+struct Picture {
+  int width = 0, height = 0;
+  std::vector<std::uint32_t> rgb;
+  std::array<int, 3> at(int x, int y) const {
+    const std::uint32_t c = rgb[static_cast<std::size_t>(y) * width + x];
+    return {static_cast<int>((c >> 16) & 255), static_cast<int>((c >> 8) & 255), static_cast<int>(c & 255)};
+  }
+};
+
+struct PngReader {
+  const std::string* bytes;
+  std::size_t at = 0;
+};
+cairo_status_t read_png_bytes(void* closure, unsigned char* data, unsigned int length) {
+  auto* r = static_cast<PngReader*>(closure);
+  if (r->at + length > r->bytes->size()) return CAIRO_STATUS_READ_ERROR;
+  std::copy_n(r->bytes->data() + r->at, length, reinterpret_cast<char*>(data));
+  r->at += length;
+  return CAIRO_STATUS_SUCCESS;
+}
+
+Picture decode_png(const std::string& png) {
+  PngReader reader{&png};
+  cairo_surface_t* s = cairo_image_surface_create_from_png_stream(read_png_bytes, &reader);
+  Picture p;
+  if (cairo_surface_status(s) == CAIRO_STATUS_SUCCESS) {
+    cairo_surface_flush(s);
+    p.width = cairo_image_surface_get_width(s);
+    p.height = cairo_image_surface_get_height(s);
+    const int stride = cairo_image_surface_get_stride(s);
+    const unsigned char* data = cairo_image_surface_get_data(s);
+    for (int y = 0; y < p.height; ++y)
+      for (int x = 0; x < p.width; ++x) {
+        std::uint32_t v;
+        std::memcpy(&v, data + static_cast<std::size_t>(y) * stride + 4 * static_cast<std::size_t>(x), 4);
+        p.rgb.push_back(v & 0xFFFFFF);  // ARGB32 / RGB24 in native order
+      }
+  }
+  cairo_surface_destroy(s);
+  return p;
+}
+
+/// Every colour the assembly view can give a board in place: kBoardColour shaded by the light
+/// (x 0.62..1) and faded towards white by depth (0..35 %), within 2 levels per channel.
+bool is_board_colour(std::array<int, 3> c) {
+  static const std::vector<bool> table = [] {
+    std::vector<bool> t(1u << 24, false);
+    const detail::Rgb b = detail::kBoardColour;
+    for (int i = 0; i <= 80; ++i)
+      for (int j = 0; j <= 70; ++j) {
+        const double k = 0.62 + 0.38 * i / 80.0, m = 0.35 * j / 70.0;
+        const int r = static_cast<int>(std::lround(255 * ((1 - m) * k * b.r + m)));
+        const int g = static_cast<int>(std::lround(255 * ((1 - m) * k * b.g + m)));
+        const int bl = static_cast<int>(std::lround(255 * ((1 - m) * k * b.b + m)));
+        for (int dr = -2; dr <= 2; ++dr)
+          for (int dg = -2; dg <= 2; ++dg)
+            for (int db = -2; db <= 2; ++db) {
+              const int R = std::clamp(r + dr, 0, 255), G = std::clamp(g + dg, 0, 255),
+                        B = std::clamp(bl + db, 0, 255);
+              t[(static_cast<std::size_t>(R) << 16) | (G << 8) | B] = true;
+            }
+      }
+    return t;
+  }();
+  return table[(static_cast<std::size_t>(c[0]) << 16) | (c[1] << 8) | c[2]];
+}
+
+struct PixelCounts {
+  int not_white = 0, board = 0, dark = 0;
+};
+PixelCounts count_pixels(const Picture& p, int x0, int y0, int x1, int y1) {
+  PixelCounts n;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      const auto c = p.at(x, y);
+      if (c[0] < 250 || c[1] < 250 || c[2] < 250) ++n.not_white;
+      if (is_board_colour(c)) ++n.board;
+      if (c[0] < 120 && c[1] < 120 && c[2] < 120) ++n.dark;
+    }
+  return n;
+}
+
+TEST(RenderModel, PngHasTheAskedSizeAndShowsTheBoards) {
+  const Design design = three_board_design();
+  ModelPictureOptions o;
+  o.width_px = 360;
+  o.height_px = 240;
+  const std::string png = design_png(design, o);
+  EXPECT_EQ(png_size(png), std::make_pair(360, 240));
+  const Picture p = decode_png(png);
+  ASSERT_EQ(p.width, 360);
+  ASSERT_EQ(p.height, 240);
+  const PixelCounts n = count_pixels(p, 0, 0, p.width, p.height);
+  const int all = p.width * p.height;
+  EXPECT_GT(n.not_white, all / 10);  // the model fills a good part of the picture
+  EXPECT_LT(n.not_white, all * 9 / 10);
+  EXPECT_GT(n.board, all / 20) << "the board colour (kBoardColour, shaded) should show";
+  EXPECT_EQ(p.at(p.width - 1, 0), (std::array<int, 3>{255, 255, 255}));  // white background
+  // No highlight: none of the assembly step's orange.
+  int orange = 0;
+  for (int y = 0; y < p.height; ++y)
+    for (int x = 0; x < p.width; ++x) {
+      const auto c = p.at(x, y);
+      if (std::abs(c[0] - 230) < 30 && std::abs(c[1] - 77) < 30 && c[2] < 45) ++orange;
+    }
+  EXPECT_EQ(orange, 0);
+  // The default size.
+  EXPECT_EQ(png_size(design_png(design)), std::make_pair(1200, 900));
+}
+
+TEST(RenderModel, TitleIdsAndViewpointChangeThePicture) {
+  const Design design = three_board_design();
+  ModelPictureOptions o;
+  o.width_px = 400;
+  o.height_px = 300;
+  const std::string plain = design_png(design, o);
+  // -1 is the preview PDF's up axis (y).
+  ModelPictureOptions y_up = o;
+  y_up.up_axis = 1;
+  EXPECT_EQ(design_png(design, y_up), plain);
+  ModelPictureOptions z_up = o;
+  z_up.up_axis = 2;
+  EXPECT_NE(design_png(design, z_up), plain);
+  ModelPictureOptions turned = o;
+  turned.azimuth_deg = 120;
+  turned.elevation_deg = -10;
+  EXPECT_NE(design_png(design, turned), plain);
+
+  // The title goes into the top-left corner, which is white without it.
+  const Picture without = decode_png(plain);
+  EXPECT_EQ(count_pixels(without, 0, 0, 150, 22).dark, 0);
+  ModelPictureOptions titled = o;
+  titled.title = "three boards, grid";
+  EXPECT_GT(count_pixels(decode_png(design_png(design, titled)), 0, 0, 150, 22).dark, 20);
+  // The caption at the bottom.
+  EXPECT_GT(count_pixels(without, 0, o.height_px - 20, o.width_px / 2, o.height_px).dark, 20);
+
+  ModelPictureOptions ids = o;
+  ids.show_ids = true;
+  const Picture with_ids = decode_png(design_png(design, ids));
+  EXPECT_GT(count_pixels(with_ids, 0, 0, 400, 300).dark, count_pixels(without, 0, 0, 400, 300).dark + 20);
+}
+
+TEST(RenderModel, BadSizesAndAxesAreUsageErrors) {
+  const Design design = three_board_design();
+  auto code_of = [&](ModelPictureOptions o) {
+    try {
+      design_png(design, o);
+    } catch (const Error& e) {
+      return e.code();
+    }
+    return ExitCode::ok;
+  };
+  for (int bad : {0, -5, 15, 8193}) {
+    ModelPictureOptions w;
+    w.width_px = bad;
+    EXPECT_EQ(code_of(w), ExitCode::usage) << bad;
+    ModelPictureOptions h;
+    h.height_px = bad;
+    EXPECT_EQ(code_of(h), ExitCode::usage) << bad;
+  }
+  for (int axis : {-2, 3}) {
+    ModelPictureOptions a;
+    a.up_axis = axis;
+    EXPECT_EQ(code_of(a), ExitCode::usage) << axis;
+  }
+  ModelPictureOptions el;
+  el.elevation_deg = 90;
+  EXPECT_EQ(code_of(el), ExitCode::usage);
+  ModelPictureOptions smallest;
+  smallest.width_px = smallest.height_px = 16;
+  EXPECT_EQ(code_of(smallest), ExitCode::ok);
+  ModelPictureOptions narrow, tall;
+  narrow.width_px = 0;
+  tall.height_px = 9000;
+  EXPECT_THROW(design_svg(design, narrow), Error);
+  EXPECT_THROW(design_pdf(design, tall), Error);
+}
+
+TEST(RenderModel, SvgAndPdfReadBackInRsvgAndPoppler) {
+  if (!have_program("rsvg-convert") || !have_program("pdfinfo"))
+    GTEST_SKIP() << "librsvg2-bin / poppler-utils not installed";
+  const Design design = three_board_design();
+  ModelPictureOptions o;
+  o.width_px = 500;
+  o.height_px = 320;
+  o.title = "three boards";
+  const fs::path dir = scratch_dir("model");
+  write_file(dir / "model.svg", design_svg(design, o));
+  const RunResult r = run("rsvg-convert -o " + quote((dir / "svg.png").string()) + " " +
+                          quote((dir / "model.svg").string()));
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const Picture from_svg = decode_png(read_file(dir / "svg.png"));
+  EXPECT_EQ(from_svg.width, 500);  // width/height in px
+  EXPECT_EQ(from_svg.height, 320);
+  if (from_svg.width == 500 && from_svg.height == 320) {
+    EXPECT_GT(count_pixels(from_svg, 0, 0, 500, 320).board, 500 * 320 / 20);
+  }
+
+  write_file(dir / "model.pdf", design_pdf(design, o));
+  const PdfInfo info = pdf_info(dir / "model.pdf");
+  ASSERT_EQ(info.pages, 1);
+  ASSERT_EQ(info.sizes_mm.size(), 1u);
+  EXPECT_NEAR(info.sizes_mm[0].first, 500 * 25.4 / 72, 0.1);  // px = pt
+  EXPECT_NEAR(info.sizes_mm[0].second, 320 * 25.4 / 72, 0.1);
+  fs::remove_all(dir);
 }
 
 }  // namespace

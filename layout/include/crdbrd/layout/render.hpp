@@ -36,4 +36,23 @@ std::string sheet_png(const Layout& layout, int sheet, int longest_side_px = 800
 /// Throws Error(write_failed) when Cairo fails.
 std::string preview_pdf(const Layout& layout, const Design& design);
 
+/// A picture of the finished model (every piece in place), drawn as boards with the assembly
+/// pages' view (the same colours, shading and hidden-surface order, no highlight) on white, with
+/// a caption "N pieces, A m² of board" at the bottom.
+struct ModelPictureOptions {
+  int width_px = 1200, height_px = 900;  ///< 16..8192 each
+  int up_axis = -1;  ///< 0 = x, 1 = y, 2 = z: the axis drawn upwards; -1: the preview PDF's (y)
+  double azimuth_deg = 35, elevation_deg = 25;  ///< the viewpoint around / above the up axis
+  std::string title;     ///< drawn small at the top-left when not empty (e.g. mesh name, plane mode)
+  bool show_ids = false;  ///< piece ids at the piece centroids
+};
+/// The finished model (all pieces) drawn as boards, as PNG bytes (width_px x height_px).
+/// Throws Error(usage) for a size outside 16..8192 px, an up_axis other than -1..2 or an
+/// elevation outside -89..89 degrees; Error(write_failed) when Cairo fails.
+std::string design_png(const Design& design, const ModelPictureOptions& options = {});
+/// The same picture as SVG / PDF bytes (Cairo's surfaces), size in px = pt: the SVG's
+/// width/height are width_px x height_px in px, the PDF's one page is that many pt.
+std::string design_svg(const Design& design, const ModelPictureOptions& options = {});
+std::string design_pdf(const Design& design, const ModelPictureOptions& options = {});
+
 }  // namespace crdbrd::layout
