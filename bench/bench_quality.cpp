@@ -3,7 +3,8 @@
 //   crdbrd_bench_quality [--normals N] [--offsets K] [--resolution PX] [--planes P] [--mesh FILE]...
 // Defaults: bunny00.off and refined_elephant.off scaled to 200 mm, 4000 normals x 100 offsets,
 // 160 px, 8 planes. For each mesh: the full-space evaluation time and candidates/s, the greedy
-// selection's time and re-evaluations, and the chosen planes.
+// selection's time and re-evaluations, the chosen planes, and how much of the surface the
+// grid's planes cover by the same measure.
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -14,6 +15,7 @@
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/mesh.hpp"
 #include "crdbrd/planner/quality.hpp"
+#include "crdbrd/planner/sampling.hpp"
 
 using namespace crdbrd;
 
@@ -47,6 +49,13 @@ int main(int argc, char** argv) {
                   r.candidates_per_s());
       std::printf("  selection   %zu planes in %.2f s (%zu direction re-evaluations), total %.2f s\n", r.planes.size(),
                   r.selection_s, r.reevaluated_directions, r.total_s);
+      // The same coverage measure for the grid's planes (§6.1), for comparison.
+      for (int g : {2, 4, 8}) {
+        QualityField field(mesh, o.resolution);
+        const auto planes = grid_planes(mesh, GridSpec{g, g, g});
+        for (const auto& p : planes) field.cover(p.plane);
+        std::printf("  grid %d      %zu planes cover %.1f %% of the surface\n", g, planes.size(), 100 * field.covered_fraction());
+      }
       for (std::size_t i = 0; i < r.planes.size(); ++i) {
         const auto& p = r.planes[i];
         std::printf("  %2zu  n = (%+.3f, %+.3f, %+.3f)  d = %+7.2f mm  mu = %8.1f mm2  attached to %2d  covered %.1f %%\n",

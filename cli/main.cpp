@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <unistd.h>
 
 #include "crdbrd/device/job_program.hpp"
 #include "crdbrd/device/profile.hpp"
@@ -139,7 +140,15 @@ Design plan_design(PlanArgs& a, const std::string& design_path) {
   o.clip = a.clip == "exact" ? ClipMode::exact : ClipMode::half_space;
   o.refill = !a.no_refill;
 
+  // On a terminal, the stage and how far it is (plane quality takes seconds on large meshes).
+  const bool tty = !a.quiet && ::isatty(STDERR_FILENO);
+  if (tty)
+    o.progress = [](const std::string& stage, double f) {
+      std::fprintf(stderr, "\rplanning: %s %3.0f %%   ", stage.c_str(), 100 * f);
+      return true;
+    };
   PlanResult r = plan(mesh, o);
+  if (tty) std::fprintf(stderr, "\r%60s\r", "");
   r.design.source.mesh = a.mesh;
   r.design.source.triangles = mesh.triangles.size();
   r.design.source.transform = report.transform;

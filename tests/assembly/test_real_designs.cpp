@@ -1,6 +1,6 @@
 /// The product's promise on real meshes: run the planner CLI ($CRDBRD_BIN plan MESH OPTIONS
 /// --size 200 -o design.json) on CGAL's test meshes and check every design independently.
-/// Five meshes at --grid 4 and --grid 8, and the other planner modes (half-space clipping,
+/// Five meshes at --grid 4, --grid 8 and --planes quality:8, and the other planner modes (half-space clipping,
 /// gathering, oblique manual planes, thick boards with clearance, press fit). One test case per
 /// design, so that ctest runs them in parallel.
 #include <gtest/gtest.h>
@@ -108,6 +108,13 @@ std::vector<Case> cases() {
     for (int grid : {4, 8})
       out.push_back({mesh, "--grid " + std::to_string(grid),
                      fs::path(mesh).stem().string() + "_grid" + std::to_string(grid)});
+  // §6.2: skeleton planes by plane quality (the full default space), alone and with the grid
+  // (Fig. 15's two steps), and with a manual plane on top.
+  for (const char* mesh : {"elephant.off", "armadillo.off", "bunny00.off", "cow.off", "camel.off"})
+    out.push_back({mesh, "--planes quality:8", fs::path(mesh).stem().string() + "_quality8"});
+  out.push_back({"elephant.off", "--planes quality:6+grid:4", "elephant_quality6_grid4"});
+  out.push_back({"bunny00.off", "--planes quality:6+grid:3 --quality-normals 1500 --quality-resolution 128", "bunny00_quality6_grid3"});
+  out.push_back({"camel.off", "--planes quality:5+grid:2 --plane 0,1,1,10", "camel_quality5_manual"});
   out.push_back({"elephant.off", "--grid 6 --clip half-space", "elephant_halfspace"});
   out.push_back({"bunny00.off", "--grid 6 --clip half-space", "bunny00_halfspace"});
   out.push_back({"bunny00.off", "--grid 6 --gather 2", "bunny00_gather"});

@@ -86,6 +86,32 @@ TEST_F(CliPlan, ManualPlanesAndPlanesFile) {
   EXPECT_LE(j["pieces"].size(), 3u * 4u);  // three planes, a few components each at most
 }
 
+TEST_F(CliPlan, QualityPlanesAloneAndWithTheGrid) {
+  // A small plane space keeps it quick; the full default space is tested in tests/assembly.
+  const std::string space = " --quality-normals 600 --quality-offsets 40 --quality-resolution 96";
+  Result r = plan("--planes quality:5" + space);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("skeleton planes from 24000 candidates"), std::string::npos) << r.out;
+  nlohmann::json j = nlohmann::json::parse(cli_support::slurp(design()));
+  const std::size_t alone = j["pieces"].size();
+  EXPECT_GE(alone, 3u);
+  EXPECT_NE(j["stats"].dump().find("quality:5"), std::string::npos) << j["stats"].dump();
+  r = plan("--planes quality:5+grid:3" + space);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  j = nlohmann::json::parse(cli_support::slurp(design()));
+  EXPECT_GT(j["pieces"].size(), alone);
+}
+
+TEST_F(CliPlan, BadPlaneSpecsAreUsageErrors) {
+  expect_error(plan("--planes quality:0"), kUsage, "--planes 'quality:0'");
+  expect_error(plan("--planes quality"), kUsage, "quality:N");
+  expect_error(plan("--planes grid:4+grid:2"), kUsage, "--planes");
+  expect_error(plan("--planes skeleton:4"), kUsage, "--planes");
+  expect_error(plan("--grid 4 --planes quality:4"), kUsage, "--grid");
+  expect_error(plan("--planes quality:4 --quality-normals 1"), kUsage, "--quality-normals");
+  expect_error(plan("--planes quality:4 --quality-resolution 4"), kUsage, "--quality-resolution");
+}
+
 TEST_F(CliPlan, DefaultMeshWhenNoneIsGiven) {
   const Result r = run("plan --grid 3 -o " + shell_quote(design()));
   ASSERT_EQ(r.exit_code, 0) << r.err;
