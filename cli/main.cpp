@@ -87,7 +87,7 @@ void add_plan_options(CLI::App& cmd, PlanArgs& a, bool design_output) {
       ->capture_default_str()->check(CLI::Range(1, 10000));
   cmd.add_option("--quality-resolution", a.quality_resolution,
                  "Plane quality: image pixels across the bounding sphere per direction")
-      ->capture_default_str()->check(CLI::Range(8, 4096));
+      ->capture_default_str()->check(CLI::Range(8, 1024));
   cmd.add_option("--plane", a.planes, "A manual plane nx,ny,nz,d (mm, design coordinates: centred mesh); repeatable");
   cmd.add_option("--planes-file", a.planes_file, "File of manual planes, one 'nx,ny,nz,d' per line");
   cmd.add_option("--gather", a.gather_mm, "Project the surface within MM of each plane into its slice (§4.4)")

@@ -268,8 +268,8 @@ void QualityField::Impl::evaluate_grid(Vec3 n, double o0, double step, int count
 
 QualityField::QualityField(const Mesh& mesh, int resolution) : impl_(std::make_unique<Impl>()) {
   if (mesh.triangles.empty()) throw Error(ExitCode::usage, "plane-quality sampling needs a mesh with triangles");
-  if (resolution < 8 || resolution > 4096)
-    throw Error(ExitCode::usage, "plane-quality resolution must be 8..4096 pixels, got " + std::to_string(resolution));
+  if (resolution < 8 || resolution > 1024)
+    throw Error(ExitCode::usage, "plane-quality resolution must be 8..1024 pixels, got " + std::to_string(resolution));
   Impl& m = *impl_;
   m.mesh_ref = &mesh;
   m.res = resolution;
@@ -288,8 +288,14 @@ QualityField::QualityField(const Mesh& mesh, int resolution) : impl_(std::make_u
     const double len = norm(nrm);
     m.face_normal[t] = len > 0 ? nrm / len : Vec3{0, 0, 1};
   }
-  // Surface elements of about a pixel.
-  m.cell = m.pixel;
+  // Surface elements of about a pixel, but at most about 4 million of them (a cell's grid over a
+  // triangle's bounding rectangle holds up to twice its area).
+  double total_area = 0;
+  for (std::size_t t = 0; t < m.tris.size(); ++t) {
+    const Vec3 a = m.vertices[m.tris[t][0]], b = m.vertices[m.tris[t][1]], c = m.vertices[m.tris[t][2]];
+    total_area += 0.5 * norm(cross(b - a, c - a));
+  }
+  m.cell = std::max(m.pixel, std::sqrt(2 * total_area / 4e6));
   m.grid.resize(m.tris.size());
   std::vector<Vec2> poly, next;
   for (std::size_t t = 0; t < m.tris.size(); ++t) {

@@ -52,7 +52,7 @@ struct PlaneQualityTerms {
 class QualityField {
  public:
   /// `resolution`: pixels across the bounding sphere's diameter in every direction's image
-  /// (≥ 8). Throws Error(usage) for an empty mesh or a bad resolution.
+  /// (8..1024). Throws Error(usage) for an empty mesh or a bad resolution.
   QualityField(const Mesh& mesh, int resolution = 160);
   ~QualityField();
   QualityField(QualityField&&) noexcept;
