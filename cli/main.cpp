@@ -21,6 +21,7 @@
 #include "cut.hpp"
 #include "render.hpp"
 #include "simulate.hpp"
+#include "station_cmd.hpp"
 
 namespace {
 
@@ -415,6 +416,11 @@ int main(int argc, char** argv) {
   CLI::App* simulate_cmd = cli::add_simulate_command(app, simulate_args);
   cli::RenderArgs render_args;
   CLI::App* render_cmd = cli::add_render_command(app, render_args);
+  std::string station_config;
+  CLI::App* station_cmd = cli::add_station_command(app, station_config);
+  cli::StationClientArgs submit_args, queue_args;
+  CLI::App* submit_cmd = cli::add_submit_command(app, submit_args);
+  CLI::App* queue_cmd = cli::add_queue_command(app, queue_args);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -432,6 +438,9 @@ int main(int argc, char** argv) {
     if (*profiles_cmd) return run_profiles(profiles_show);
     if (*simulate_cmd) return cli::run_simulate(simulate_args);
     if (*render_cmd) return cli::run_render(render_args);
+    if (*station_cmd) return cli::run_station(station_config);
+    if (*submit_cmd) return cli::run_submit(submit_args);
+    if (*queue_cmd) return cli::run_queue(queue_args);
   } catch (const Error& e) {
     std::cerr << "crdbrd: error: " << e.what() << "\n";
     return e.exit_code();

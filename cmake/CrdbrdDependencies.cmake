@@ -11,6 +11,7 @@ pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)               # libcairo
 pkg_check_modules(DXFLIB REQUIRED IMPORTED_TARGET dxflib)             # libdxflib-dev
 pkg_check_modules(SERIALPORT REQUIRED IMPORTED_TARGET libserialport)  # libserialport-dev (port listing)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)         # libusb-1.0-0-dev (USB cutters)
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)           # libsqlite3-dev (the station's job store)
 if(CRDBRD_BUILD_TESTS)
   find_package(GTest REQUIRED)             # libgtest-dev
 endif()

@@ -23,6 +23,7 @@ PACKAGES=(
   libnest2d-dev libnlopt-cxx-dev       # bench: libnest2d, the nester we compare against
   hp2xx                                # tests read the HPGL programs back with an independent reader
   libserialport-dev libusb-1.0-0-dev   # device: serial port listing and settings, USB cutters
+  libsqlite3-dev                       # station: the job store (Boost.Beast/Asio come with libboost-dev)
 )
 # The G-code programs are read back by cncjs' gcode-toolpath (npm) in the tests: Node.js and npm
 # from Debian unless a Node.js is already there.

@@ -1,0 +1,123 @@
+#pragma once
+/// \file station.hpp
+/// The station's runner: the job store, a pool of planning workers (mesh → design → job folder
+/// → machine programs) and one thread per configured machine that cuts a job's sheet when the
+/// operator starts it — never on its own. Every change goes to the store and to the subscribers
+/// (the HTTP API's event stream).
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "crdbrd/station/config.hpp"
+#include "crdbrd/station/store.hpp"
+
+namespace crdbrd::station {
+
+enum class MachineState { offline, idle, cutting, paused, alarm };
+const char* machine_state_name(MachineState state);
+
+struct MachineStatus {
+  std::string name, device, profile;
+  MachineState state = MachineState::idle;
+  std::int64_t job = 0;   ///< the job it is cutting (0: none)
+  double progress = 0;    ///< of that job, 0..1
+  std::string message;    ///< the last outcome or problem
+};
+
+/// A request the station refuses, with the HTTP status that says why (400, 404, 409, 413).
+class RequestError : public std::runtime_error {
+ public:
+  RequestError(int status, const std::string& message) : std::runtime_error(message), status_(status) {}
+  int status() const noexcept { return status_; }
+
+ private:
+  int status_;
+};
+
+/// A mesh upload: the file's bytes, its name (only its sanitized base name is kept, for display
+/// and the format), plan and layout options by the CLI's long option names ("grid" → "4",
+/// "sheet" → "600x400", "no-refill" → "true"; docs/station.md), the machine (empty: the first).
+struct Submission {
+  std::string name;
+  std::string body;
+  std::map<std::string, std::string> options;
+  std::string machine;
+};
+
+/// Published to subscribers: kind "job" (data: the job), "machine" (the machine) or "progress"
+/// (job, machine, fraction, percent of the sheet, eta_s, x, y, operation).
+struct StationEvent {
+  std::string kind;
+  nlohmann::json data;
+};
+
+/// The plan and layout options a Submission takes (the CLI's long option names), and whether
+/// each is a flag (true/false) rather than a value.
+struct JobOptionName {
+  std::string name;
+  bool flag = false;
+};
+const std::vector<JobOptionName>& job_option_names();
+
+/// A name safe for display and as a file name: letters, digits, '.', '-', '_' (others become
+/// '_'), no leading dots, at most 100 characters; "upload" when nothing is left.
+std::string sanitize_name(const std::string& name);
+
+/// The token in DATA_DIR/token, made on first use (32 random bytes, hex, mode 0600).
+std::string load_or_create_token(const std::string& data_dir);
+
+class Station {
+ public:
+  /// Opens the store in config.data_dir (created), repairs what a crash left (store.hpp), starts
+  /// the planning workers and the machine threads. Throws crdbrd::Error.
+  explicit Station(Config config);
+  ~Station();  ///< shutdown()
+  Station(const Station&) = delete;
+  Station& operator=(const Station&) = delete;
+
+  const Config& config() const;
+  Store& store();
+
+  /// Stores the upload and queues the job; returns its id. Throws RequestError: 400 (bad name,
+  /// options or mesh), 404 (no such machine), 413 (over limits.upload_bytes or limits.triangles).
+  std::int64_t submit(const Submission& submission);
+
+  Job job(std::int64_t id) const;  ///< RequestError 404
+  std::vector<Job> jobs() const;
+  std::vector<MachineStatus> machines() const;
+
+  /// The operator's controls. start: a ready job cuts its next sheet; an interrupted one resumes
+  /// where it stopped. pause/resume: feed hold and back. abort: the machine stops with the beam
+  /// off (a job that is not cutting is withdrawn). RequestError 404 / 409 when not possible now.
+  void start(std::int64_t id);
+  void pause(std::int64_t id);
+  void resume(std::int64_t id);
+  void abort(std::int64_t id);
+
+  /// The path of one of the job folder's own files (preview.pdf, layout.json, summary.json,
+  /// design.json, sheet-N.png/.svg/.dxf, sim-trace-N.png/.svg); RequestError 404 otherwise.
+  std::string job_file(std::int64_t id, const std::string& file) const;
+
+  /// Calls `listener` for every event (from the station's threads; keep it short). Returns an id
+  /// for unsubscribe.
+  int subscribe(std::function<void(const StationEvent&)> listener);
+  void unsubscribe(int id);
+
+  /// Stops the workers (a job being planned is queued again) and the machines (a running cut is
+  /// held, then aborted with the beam off; the job becomes interrupted). Idempotent.
+  void shutdown();
+
+  nlohmann::json to_json(const Job& job, bool with_files = false) const;
+  static nlohmann::json to_json(const MachineStatus& machine);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace crdbrd::station

@@ -1,0 +1,161 @@
+// The operator's page served at /: machines, the queue, each job's previews, start/pause/resume/
+// abort, live progress and the head's path from /api/events. Plain HTML and JavaScript, no
+// external resources.
+namespace crdbrd::station {
+extern const char* const kStationPage;
+const char* const kStationPage = R"HTML(<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>crdbrd station</title>
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<style>
+body{font:15px system-ui,sans-serif;margin:1.5em;color:#222;background:#faf8f4}
+h1{font-size:1.4em;margin:0 0 .6em} h2{font-size:1.1em;margin:1.4em 0 .5em}
+table{border-collapse:collapse;width:100%;background:#fff} th,td{border-bottom:1px solid #ddd;padding:.35em .5em;text-align:left;vertical-align:top}
+th{background:#eee9e0} .state{font-weight:600} .msg{color:#555;font-size:.9em;max-width:40em}
+button{margin:0 .2em .2em 0;padding:.25em .8em;cursor:pointer} button.start{background:#2a7d2a;color:#fff;border:1px solid #1d5c1d}
+button.abort{background:#b22;color:#fff;border:1px solid #811}
+progress{width:10em} img.thumb{max-height:70px;border:1px solid #ccc;background:#fff}
+canvas{border:1px solid #ccc;background:#fff} #status{color:#777;font-size:.9em}
+form{background:#fff;padding:.6em;border:1px solid #ddd} form label{margin-right:1em}
+</style></head><body>
+<h1>crdbrd station <span id="status">connecting…</span></h1>
+<h2>Machines</h2>
+<table id="machines"><thead><tr><th>name</th><th>state</th><th>job</th><th>progress</th><th>device / profile</th><th>head</th></tr></thead><tbody></tbody></table>
+<h2>Submit a mesh</h2>
+<form id="submit">
+<label>mesh <input type="file" id="mesh" accept=".off,.stl,.obj,.ply" required></label>
+<label>grid <input id="grid" value="4" size="6"></label>
+<label>sheet <input id="sheet" value="600x400" size="9"></label>
+<label>machine <select id="machine"></select></label>
+<button type="submit">submit</button> <span id="submitmsg" class="msg"></span>
+</form>
+<h2>Queue</h2>
+<table id="jobs"><thead><tr><th>#</th><th>name</th><th>state</th><th>progress</th><th>machine / sheet</th><th>files</th><th>actions</th></tr></thead><tbody></tbody></table>
+<script>
+"use strict";
+const jobs = new Map(), machines = new Map(), paths = new Map();
+const headers = {};  // a station that requires its token is reached through a proxy that adds it
+const esc = s => String(s).replace(/[&<>"']/g, c => ({"&":"&amp;","<":"&lt;",">":"&gt;",'"':"&quot;","'":"&#39;"}[c]));
+async function api(method, url, body) {
+  const r = await fetch(url, {method, headers, body});
+  const j = await r.json().catch(() => ({error: r.statusText}));
+  if (!r.ok) throw new Error(j.error || r.statusText);
+  return j;
+}
+function actions(j) {
+  const b = (a, label, cls) => `<button class="${cls||""}" data-job="${j.id}" data-action="${a}">${label}</button>`;
+  switch (j.state) {
+    case "ready": return b("start", "start sheet " + j.sheet, "start") + b("abort", "withdraw");
+    case "interrupted": return b("start", "resume", "start") + b("abort", "withdraw");
+    case "cutting": return b("pause", "pause") + b("abort", "abort", "abort");
+    case "paused": return b("resume", "resume") + b("abort", "abort", "abort");
+    case "queued": return b("abort", "withdraw");
+    default: return "";
+  }
+}
+function files(j) {
+  if (!["ready","cutting","paused","done","interrupted","aborted"].includes(j.state)) return "";
+  const f = `/api/jobs/${j.id}/files/`;
+  return `<a href="${f}preview.pdf" target="_blank">preview.pdf</a><br>` +
+         `<a href="${f}sheet-${j.sheet}.svg" target="_blank"><img class="thumb" src="${f}sheet-${j.sheet}.png" alt="sheet ${j.sheet}"></a>`;
+}
+function renderJobs() {
+  const rows = [...jobs.values()].sort((a, b) => b.id - a.id).map(j =>
+    `<tr><td>${j.id}</td><td>${esc(j.name)}<div class="msg">${esc(j.message)}</div></td><td class="state">${esc(j.state)}</td>` +
+    `<td><progress max="1" value="${j.progress}"></progress> ${(100*j.progress).toFixed(1)} %</td>` +
+    `<td>${esc(j.machine)}<br>sheet ${j.sheet} of ${j.sheets || "?"}</td><td>${files(j)}</td><td>${actions(j)}</td></tr>`);
+  document.querySelector("#jobs tbody").innerHTML = rows.join("");
+}
+function renderMachines() {
+  const tb = document.querySelector("#machines tbody");
+  for (const m of machines.values()) {
+    let tr = document.getElementById("m-" + m.name);
+    if (!tr) {
+      tr = document.createElement("tr"); tr.id = "m-" + m.name;
+      tr.innerHTML = "<td></td><td class=state></td><td></td><td></td><td></td><td><canvas width=180 height=120></canvas></td>";
+      tb.appendChild(tr);
+      const o = document.createElement("option"); o.textContent = m.name; document.getElementById("machine").appendChild(o);
+    }
+    const c = tr.children;
+    c[0].textContent = m.name; c[1].textContent = m.state; c[2].textContent = m.job ? "#" + m.job : "";
+    c[3].innerHTML = m.job ? `<progress max="1" value="${m.progress}"></progress>` : esc(m.message || "");
+    c[4].textContent = m.device + " / " + m.profile;
+  }
+}
+function drawPath(name) {
+  const tr = document.getElementById("m-" + name); if (!tr) return;
+  const cv = tr.querySelector("canvas"), g = cv.getContext("2d"), pts = paths.get(name) || [];
+  g.clearRect(0, 0, cv.width, cv.height);
+  if (pts.length < 2) return;
+  let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+  for (const [x, y] of pts) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
+  const s = Math.min((cv.width - 8) / Math.max(1, x1 - x0), (cv.height - 8) / Math.max(1, y1 - y0));
+  g.strokeStyle = "#c33"; g.beginPath();
+  pts.forEach(([x, y], i) => { const px = 4 + (x - x0) * s, py = cv.height - 4 - (y - y0) * s; i ? g.lineTo(px, py) : g.moveTo(px, py); });
+  g.stroke();
+}
+function onEvent(kind, d) {
+  if (kind === "job") { jobs.set(d.id, d); renderJobs(); }
+  else if (kind === "machine") {
+    const was = machines.get(d.name);
+    if (d.job && (!was || was.job !== d.job)) paths.set(d.name, []);
+    machines.set(d.name, d); renderMachines();
+  } else if (kind === "progress" && d.machine) {
+    const m = machines.get(d.machine); if (m) { m.progress = d.fraction; renderMachines(); }
+    const j = jobs.get(d.job); if (j) { j.progress = d.fraction; renderJobs(); }
+    const p = paths.get(d.machine) || []; p.push([d.x, d.y]); paths.set(d.machine, p); drawPath(d.machine);
+  }
+}
+async function events() {
+  // fetch rather than EventSource, so the token can go in a header.
+  for (;;) {
+    try {
+      const r = await fetch("/api/events", {headers});
+      if (!r.ok) throw new Error("events: " + r.status);
+      document.getElementById("status").textContent = "live";
+      const reader = r.body.getReader(), dec = new TextDecoder();
+      let buf = "";
+      for (;;) {
+        const {value, done} = await reader.read(); if (done) break;
+        buf += dec.decode(value, {stream: true});
+        let at;
+        while ((at = buf.indexOf("\n\n")) >= 0) {
+          const block = buf.slice(0, at); buf = buf.slice(at + 2);
+          let kind = "message", data = "";
+          for (const line of block.split("\n")) {
+            if (line.startsWith("event: ")) kind = line.slice(7);
+            else if (line.startsWith("data: ")) data += line.slice(6);
+          }
+          if (data) onEvent(kind, JSON.parse(data));
+        }
+      }
+    } catch (e) { document.getElementById("status").textContent = "offline (" + e.message + "), retrying"; }
+    await new Promise(r => setTimeout(r, 2000));
+    load();
+  }
+}
+async function load() {
+  try {
+    for (const m of (await api("GET", "/api/machines")).machines) machines.set(m.name, m);
+    for (const j of (await api("GET", "/api/jobs")).jobs) jobs.set(j.id, j);
+    renderMachines(); renderJobs();
+  } catch (e) { document.getElementById("status").textContent = e.message; }
+}
+document.getElementById("jobs").addEventListener("click", async ev => {
+  const b = ev.target.closest("button"); if (!b) return;
+  if (b.dataset.action === "start" && !confirm("Start the machine for job #" + b.dataset.job + "? The sheet must be in place.")) return;
+  try { onEvent("job", await api("POST", `/api/jobs/${b.dataset.job}/${b.dataset.action}`)); }
+  catch (e) { alert(e.message); }
+});
+document.getElementById("submit").addEventListener("submit", async ev => {
+  ev.preventDefault();
+  const f = document.getElementById("mesh").files[0]; if (!f) return;
+  const q = new URLSearchParams({name: f.name, grid: document.getElementById("grid").value,
+                                 sheet: document.getElementById("sheet").value, machine: document.getElementById("machine").value});
+  const msg = document.getElementById("submitmsg");
+  try { const j = await api("POST", "/api/jobs?" + q, f); onEvent("job", j); msg.textContent = "job #" + j.id + " queued"; }
+  catch (e) { msg.textContent = e.message; }
+});
+load().then(events);
+</script></body></html>
+)HTML";
+}  // namespace crdbrd::station

@@ -1,0 +1,164 @@
+// `crdbrd station`: the service in the foreground. SIGINT and SIGTERM are taken by sigwait on
+// this thread (blocked before any thread starts, so no other thread sees them): then the HTTP
+// server stops, a running cut is held and aborted with the beam off (the job: interrupted).
+#include "station_cmd.hpp"
+
+#include <pthread.h>
+
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "crdbrd/planner/error.hpp"
+#include "crdbrd/station/config.hpp"
+#include "crdbrd/station/http.hpp"
+#include "crdbrd/station/station.hpp"
+
+namespace crdbrd::cli {
+
+CLI::App* add_station_command(CLI::App& app, std::string& config_path) {
+  CLI::App* cmd = app.add_subcommand("station", "Run the fabrication station: job queue, machines, HTTP API (docs/station.md)");
+  cmd->add_option("--config", config_path, "Station config file (JSON: listen, data_dir, machines, limits, workers)");
+  return cmd;
+}
+
+int run_station(const std::string& config_path) {
+  station::Config config = config_path.empty() ? station::Config{} : station::load_config(config_path);
+  sigset_t signals, old;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, &old);
+  int code = 0;
+  {
+    station::Station st(config);
+    const auto& rec = st.store().recovery();
+    if (rec.requeued || rec.interrupted)
+      std::printf("recovered   %d job(s) queued again, %d interrupted cut(s) to resume\n", rec.requeued, rec.interrupted);
+    station::HttpServer server(st, station::http_options(config));
+    std::printf("station     %s (data in %s, %zu machine(s))\n", server.url().c_str(),
+                std::filesystem::absolute(config.data_dir).string().c_str(), config.machines.size());
+    if (config.token_required())
+      std::printf("token       required: Authorization: Bearer $(cat %s/token)\n", config.data_dir.c_str());
+    std::printf("stop with   Ctrl-C\n");
+    std::fflush(stdout);
+    int sig = 0;
+    sigwait(&signals, &sig);
+    std::printf("stopping    (signal %d): a running cut is held, then stopped with the beam off\n", sig);
+    std::fflush(stdout);
+    server.stop();
+    st.shutdown();
+  }
+  pthread_sigmask(SIG_SETMASK, &old, nullptr);
+  std::printf("stopped\n");
+  return code;
+}
+
+namespace {
+
+void add_client_options(CLI::App& cmd, StationClientArgs& a) {
+  cmd.add_option("--station", a.station, "The station's URL")->capture_default_str();
+  cmd.add_option("--token", a.token, "The station's token (default: $CRDBRD_STATION_TOKEN)");
+  cmd.add_flag("--json", a.json, "Print the station's JSON answer");
+}
+
+std::string token_of(const StationClientArgs& a) {
+  if (!a.token.empty()) return a.token;
+  const char* t = std::getenv("CRDBRD_STATION_TOKEN");
+  return t ? t : "";
+}
+
+std::string url_encode(const std::string& s) {
+  static const char* hex = "0123456789ABCDEF";
+  std::string out;
+  for (unsigned char c : s) {
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~') out += static_cast<char>(c);
+    else out += {'%', hex[c >> 4], hex[c & 15]};
+  }
+  return out;
+}
+
+/// The answer as JSON; a refusal becomes an Error with the station's reason.
+nlohmann::json answer(const station::HttpReply& r) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(r.body);
+  } catch (const nlohmann::json::exception&) {
+    throw Error(ExitCode::device_error, "the station answered " + std::to_string(r.status) + " without JSON");
+  }
+  if (r.status >= 200 && r.status < 300) return j;
+  const std::string why = j.value("error", std::string("status ") + std::to_string(r.status));
+  throw Error(r.status >= 500 ? ExitCode::device_error : ExitCode::usage, "the station refused: " + why);
+}
+
+}  // namespace
+
+CLI::App* add_submit_command(CLI::App& app, StationClientArgs& a) {
+  CLI::App* cmd = app.add_subcommand("submit", "Send a mesh to a station's queue (it waits there for the operator's start)");
+  cmd->add_option("mesh", a.mesh, "Closed triangle mesh: OFF, STL, OBJ or PLY")->required();
+  add_client_options(*cmd, a);
+  cmd->add_option("--name", a.name, "Name in the queue (default: the mesh's file name)");
+  cmd->add_option("--machine", a.machine, "The station's machine (default: its first)");
+  for (const auto& o : station::job_option_names()) {
+    if (o.flag) cmd->add_flag("--" + o.name, a.flags[o.name], "As for crdbrd make");
+    else cmd->add_option("--" + o.name, a.values[o.name], "As for crdbrd make");
+  }
+  a.cmd = cmd;
+  return cmd;
+}
+
+CLI::App* add_queue_command(CLI::App& app, StationClientArgs& a) {
+  CLI::App* cmd = app.add_subcommand("queue", "List a station's machines and jobs");
+  add_client_options(*cmd, a);
+  return cmd;
+}
+
+int run_submit(const StationClientArgs& a) {
+  std::ifstream in(a.mesh, std::ios::binary);
+  if (!in) throw Error(ExitCode::file_unreadable, a.mesh + ": cannot read the mesh");
+  std::stringstream body;
+  body << in.rdbuf();
+  std::string target = "/api/jobs?name=" + url_encode(a.name.empty() ? std::filesystem::path(a.mesh).filename().string() : a.name);
+  if (!a.machine.empty()) target += "&machine=" + url_encode(a.machine);
+  for (const auto& o : station::job_option_names()) {
+    if (!a.cmd || a.cmd->count("--" + o.name) == 0) continue;
+    target += "&" + o.name + "=" + (o.flag ? std::string("true") : url_encode(a.values.at(o.name)));
+  }
+  const nlohmann::json j = answer(station::http_request(a.station, "POST", target, body.str(), token_of(a)));
+  if (a.json) {
+    std::cout << j.dump(1) << "\n";
+    return 0;
+  }
+  std::printf("job %lld queued for %s: %s/api/jobs/%lld (start it at the station when the sheet is in place)\n",
+              static_cast<long long>(j.value("id", 0)), j.value("machine", std::string("?")).c_str(),
+              a.station.substr(0, a.station.find_last_not_of('/') + 1).c_str(), static_cast<long long>(j.value("id", 0)));
+  return 0;
+}
+
+int run_queue(const StationClientArgs& a) {
+  const std::string token = token_of(a);
+  const nlohmann::json ms = answer(station::http_request(a.station, "GET", "/api/machines", "", token));
+  const nlohmann::json js = answer(station::http_request(a.station, "GET", "/api/jobs", "", token));
+  if (a.json) {
+    std::cout << nlohmann::json{{"machines", ms["machines"]}, {"jobs", js["jobs"]}}.dump(1) << "\n";
+    return 0;
+  }
+  for (const auto& m : ms["machines"]) {
+    const long long job = m.value("job", 0LL);
+    std::printf("machine %-12s %-8s %s%s\n", m.value("name", std::string()).c_str(), m.value("state", std::string()).c_str(),
+                job ? ("job " + std::to_string(job) + " ").c_str() : "", m.value("message", std::string()).c_str());
+  }
+  if (js["jobs"].empty()) std::printf("no jobs\n");
+  for (const auto& j : js["jobs"])
+    std::printf("%5lld  %-11s %5.1f %%  %-12s sheet %d/%d  %s  %s\n", static_cast<long long>(j.value("id", 0)),
+                j.value("state", std::string()).c_str(), 100 * j.value("progress", 0.0),
+                j.value("machine", std::string()).c_str(), j.value("sheet", 0), j.value("sheets", 0),
+                j.value("name", std::string()).c_str(), j.value("message", std::string()).c_str());
+  return 0;
+}
+
+}  // namespace crdbrd::cli
