@@ -41,3 +41,12 @@ add_executable(crdbrd_bench_quality bench_quality.cpp)
 target_link_libraries(crdbrd_bench_quality PRIVATE crdbrd::planner)
 target_compile_definitions(crdbrd_bench_quality PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
 crdbrd_warnings(crdbrd_bench_quality)
+
+# The station under load: 50 clients against `crdbrd station` (child process) on loopback.
+add_executable(crdbrd_bench_station_load bench_station_load.cpp)
+target_include_directories(crdbrd_bench_station_load PRIVATE ${CMAKE_SOURCE_DIR}/tests/station)
+target_link_libraries(crdbrd_bench_station_load PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(crdbrd_bench_station_load PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}"
+                           CRDBRD_BIN="$<TARGET_FILE:crdbrd>")
+add_dependencies(crdbrd_bench_station_load crdbrd)
+crdbrd_warnings(crdbrd_bench_station_load)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs everything crdbrd needs to build and test on Debian 12: Debian packages, and the tests'
-# G-code reader from the npm registry.
+# G-code reader and browser driver from the npm registry.
 # Safe to run again. Needs root (or sudo).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,6 +24,7 @@ PACKAGES=(
   hp2xx                                # tests read the HPGL programs back with an independent reader
   libserialport-dev libusb-1.0-0-dev   # device: serial port listing and settings, USB cutters
   libsqlite3-dev                       # station: the job store (Boost.Beast/Asio come with libboost-dev)
+  chromium                             # tests: the station's operator page in a real browser (headless)
 )
 # The G-code programs are read back by cncjs' gcode-toolpath (npm) in the tests: Node.js and npm
 # from Debian unless a Node.js is already there.
@@ -39,8 +40,12 @@ if [ ${#missing[@]} -gt 0 ]; then
 else
   echo "setup: all packages present"
 fi
-# The tests' G-code reader, pinned by tests/device/gcode/package-lock.json.
+# The tests' G-code reader and browser driver, pinned by their package-lock.json files.
 if [ ! -d tests/device/gcode/node_modules/gcode-toolpath ]; then
   echo "setup: npm ci in tests/device/gcode (gcode-toolpath)"
   npm ci --prefix tests/device/gcode --no-audit --no-fund --loglevel=error
+fi
+if [ ! -d tests/station/browser/node_modules/playwright-core ]; then
+  echo "setup: npm ci in tests/station/browser (playwright-core, drives Debian's chromium)"
+  npm ci --prefix tests/station/browser --no-audit --no-fund --loglevel=error
 fi
