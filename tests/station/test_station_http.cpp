@@ -178,6 +178,13 @@ TEST(StationHttp, TokenRequiredOffLoopbackAndOnRequest) {
   expect_error(post(port, "/api/jobs?name=a.off", "OFF\n"), 401);
   EXPECT_EQ(get(port, "/", {}).status, 401);
   EXPECT_EQ(get(port, "/api/machines", {{"Authorization", auth}}).status, 200);
+  // A browser's own GETs (the page, its links and thumbnails) may carry it in the query instead;
+  // never a POST, never a wrong one.
+  EXPECT_EQ(get(port, "/?token=" + off.token).status, 200);
+  EXPECT_EQ(get(port, "/api/machines?token=" + off.token).status, 200);
+  expect_error(get(port, "/?token=wrong"), 401);
+  expect_error(get(port, "/?token=" + off.token + "&token=" + off.token), 401);
+  expect_error(post(port, "/api/jobs?name=a.off&token=" + off.token, "OFF\n"), 401);
   const std::string ev = raw(port, "GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n");
   EXPECT_EQ(ev.rfind("HTTP/1.1 401", 0), 0u) << ev.substr(0, 100);
   EventStream stream(port, auth);

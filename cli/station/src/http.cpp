@@ -170,13 +170,31 @@ class Session : public std::enable_shared_from_this<Session> {
                             [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_header(ec); });
   }
 
+  /// The token in `Authorization: Bearer TOKEN`, or, for a GET (what a browser fetches by
+  /// itself: the page, a preview link, a thumbnail), in the query as `token=TOKEN`.
+  template <class Request>
+  bool authorized(const Request& req) const {
+    const std::string& token = server_.options.token;
+    if (same_token(std::string(req[http::field::authorization]), "Bearer " + token)) return true;
+    if (req.method() != http::verb::get) return false;
+    const std::string_view target(req.target().data(), req.target().size());
+    const std::size_t qm = target.find('?');
+    if (qm == std::string_view::npos) return false;
+    try {
+      const auto query = parse_query(target.substr(qm + 1));
+      const auto it = query.find("token");
+      return it != query.end() && same_token(it->second, token);
+    } catch (const std::exception&) {  // a malformed query carries no token
+      return false;
+    }
+  }
+
   /// The header alone: refused requests are answered before their body is read (no token, too
   /// large); `Expect: 100-continue` is answered so clients send the body at once.
   void on_header(beast::error_code ec) {
     if (ec) return on_read(ec);
     const auto& req = parser_->get();
-    if (!server_.options.token.empty() &&
-        !same_token(std::string(req[http::field::authorization]), "Bearer " + server_.options.token)) {
+    if (!server_.options.token.empty() && !authorized(req)) {
       Response r = error_response(401, "this station requires its token: Authorization: Bearer TOKEN "
                                        "(the token is in the station's data_dir/token)", req.version(), false);
       r.set(http::field::www_authenticate, "Bearer");

@@ -33,7 +33,13 @@ form{background:#fff;padding:.6em;border:1px solid #ddd} form label{margin-right
 <script>
 "use strict";
 const jobs = new Map(), machines = new Map(), paths = new Map();
-const headers = {};  // a station that requires its token is reached through a proxy that adds it
+// A station that requires its token is opened as /?token=TOKEN: the page keeps it for this tab,
+// takes it out of the address bar, sends it as a header and adds it to the links it shows.
+const params = new URLSearchParams(location.search);
+if (params.has("token")) { sessionStorage.setItem("crdbrd-token", params.get("token")); history.replaceState(null, "", location.pathname); }
+const token = sessionStorage.getItem("crdbrd-token") || "";
+const headers = token ? {Authorization: "Bearer " + token} : {};
+const withToken = url => token ? url + (url.includes("?") ? "&" : "?") + "token=" + encodeURIComponent(token) : url;
 const esc = s => String(s).replace(/[&<>"']/g, c => ({"&":"&amp;","<":"&lt;",">":"&gt;",'"':"&quot;","'":"&#39;"}[c]));
 async function api(method, url, body) {
   const r = await fetch(url, {method, headers, body});
@@ -55,8 +61,8 @@ function actions(j) {
 function files(j) {
   if (!["ready","cutting","paused","done","interrupted","aborted"].includes(j.state)) return "";
   const f = `/api/jobs/${j.id}/files/`;
-  return `<a href="${f}preview.pdf" target="_blank">preview.pdf</a><br>` +
-         `<a href="${f}sheet-${j.sheet}.svg" target="_blank"><img class="thumb" src="${f}sheet-${j.sheet}.png" alt="sheet ${j.sheet}"></a>`;
+  return `<a href="${withToken(f + "preview.pdf")}" target="_blank">preview.pdf</a><br>` +
+         `<a href="${withToken(f + "sheet-" + j.sheet + ".svg")}" target="_blank"><img class="thumb" src="${withToken(f + "sheet-" + j.sheet + ".png")}" alt="sheet ${j.sheet}"></a>`;
 }
 function renderJobs() {
   const rows = [...jobs.values()].sort((a, b) => b.id - a.id).map(j =>

@@ -3,7 +3,7 @@
 // its Start button, watch the live progress until the cut is done, take screenshots.
 //
 //   node operator_page.mjs --url http://127.0.0.1:PORT/ --job ID --out DIR [--token TOKEN]
-//                          [--timeout-s 120]
+//                          [--timeout-s 120]   (a station that requires its token: --token)
 //
 // What it relies on in the page (cli/station/src/page.cpp): the queue is the table #jobs, a job's
 // row has its id in the first cell and its state in td.state; its buttons carry data-job and
@@ -50,7 +50,7 @@ try {
   });
   page.on('pageerror', (e) => result.console_errors.push(String(e)));
   page.on('dialog', (d) => d.accept());
-  await page.goto(a.url + (a.token ? `#token=${encodeURIComponent(a.token)}` : ''));
+  await page.goto(a.url + (a.token ? `?token=${encodeURIComponent(a.token)}` : ''));
   const job = page.locator('#jobs tbody tr').filter({ has: page.locator('td:first-child', { hasText: new RegExp(`^${a.job}$`) }) });
   const deadline = Date.now() + a.timeout * 1000;
   const shot = async (name) => {
