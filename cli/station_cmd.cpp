@@ -99,7 +99,8 @@ nlohmann::json answer(const station::HttpReply& r) {
 
 CLI::App* add_submit_command(CLI::App& app, StationClientArgs& a) {
   CLI::App* cmd = app.add_subcommand("submit", "Send a mesh to a station's queue (it waits there for the operator's start)");
-  cmd->add_option("mesh", a.mesh, "Closed triangle mesh: OFF, STL, OBJ or PLY")->required();
+  cmd->add_option("mesh", a.mesh, "Closed triangle mesh (OFF, STL, OBJ, PLY), or a job folder from crdbrd make / layout")
+      ->required();
   add_client_options(*cmd, a);
   cmd->add_option("--name", a.name, "Name in the queue (default: the mesh's file name)");
   cmd->add_option("--machine", a.machine, "The station's machine (default: its first)");
@@ -117,18 +118,46 @@ CLI::App* add_queue_command(CLI::App& app, StationClientArgs& a) {
   return cmd;
 }
 
+/// A file's bytes; Error(file_unreadable) naming it and what it is.
+std::string read_whole(const std::filesystem::path& p, const std::string& what) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw Error(ExitCode::file_unreadable, p.string() + ": cannot read the " + what);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
 int run_submit(const StationClientArgs& a) {
-  std::ifstream in(a.mesh, std::ios::binary);
-  if (!in) throw Error(ExitCode::file_unreadable, a.mesh + ": cannot read the mesh");
-  std::stringstream body;
-  body << in.rdbuf();
-  std::string target = "/api/jobs?name=" + url_encode(a.name.empty() ? std::filesystem::path(a.mesh).filename().string() : a.name);
+  // A job folder (crdbrd make / layout) goes as it is: its layout and design, not planned again.
+  const bool folder = std::filesystem::is_directory(a.mesh);
+  std::string body;
+  if (folder) {
+    const std::filesystem::path dir(a.mesh);
+    if (!std::filesystem::exists(dir / "layout.json") || !std::filesystem::exists(dir / "design.json"))
+      throw Error(ExitCode::file_unreadable, a.mesh + ": not a job folder (no layout.json and design.json); give a mesh or the folder crdbrd make wrote");
+    for (const auto& o : station::job_option_names())
+      if (a.cmd && a.cmd->count("--" + o.name))
+        throw Error(ExitCode::usage, "--" + o.name + ": a finished job folder is sent as it is; plan and layout options are for meshes");
+    nlohmann::json upload;
+    try {
+      upload["layout"] = nlohmann::json::parse(read_whole(dir / "layout.json", "layout"));
+      upload["design"] = nlohmann::json::parse(read_whole(dir / "design.json", "design"));
+    } catch (const nlohmann::json::exception&) {
+      throw Error(ExitCode::bad_format, a.mesh + ": layout.json or design.json is not JSON");
+    }
+    body = upload.dump();
+  } else {
+    body = read_whole(a.mesh, "mesh");
+  }
+  const std::string shown = std::filesystem::path(a.mesh).lexically_normal().filename().string();
+  std::string target = "/api/jobs?name=" + url_encode(a.name.empty() ? (shown.empty() ? "job" : shown) : a.name);
+  if (folder) target += "&source=job";
   if (!a.machine.empty()) target += "&machine=" + url_encode(a.machine);
   for (const auto& o : station::job_option_names()) {
     if (!a.cmd || a.cmd->count("--" + o.name) == 0) continue;
     target += "&" + o.name + "=" + (o.flag ? std::string("true") : url_encode(a.values.at(o.name)));
   }
-  const nlohmann::json j = answer(station::http_request(a.station, "POST", target, body.str(), token_of(a)));
+  const nlohmann::json j = answer(station::http_request(a.station, "POST", target, body, token_of(a)));
   if (a.json) {
     std::cout << j.dump(1) << "\n";
     return 0;

@@ -127,13 +127,16 @@ TEST(StationStore, SurvivesKillDashNineAtRandomMoments) {
       child(db, fds[1], static_cast<unsigned>(round * 7919 + 1));
     }
     ::close(fds[1]);
+    // The first commit is reported before the random moment starts (a loaded machine may take
+    // longer than the shortest wait to open the database at all).
+    std::string text;
+    char buf[4096];
+    if (const ssize_t first = ::read(fds[0], buf, sizeof buf); first > 0) text.append(buf, static_cast<std::size_t>(first));
     std::this_thread::sleep_for(std::chrono::milliseconds(30 + rng() % 300));
     ASSERT_EQ(::kill(pid, SIGKILL), 0);
     int status = 0;
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);
     ASSERT_TRUE(WIFSIGNALED(status)) << "the child ended by itself: status " << status;
-    std::string text;
-    char buf[4096];
     for (ssize_t n; (n = ::read(fds[0], buf, sizeof buf)) > 0;) text.append(buf, static_cast<std::size_t>(n));
     ::close(fds[0]);
     std::istringstream in(text);

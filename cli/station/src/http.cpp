@@ -302,6 +302,10 @@ class Session : public std::enable_shared_from_this<Session> {
           for (const auto& [k, val] : query) {
             if (k == "name") sub.name = val;
             else if (k == "machine") sub.machine = val;
+            else if (k == "source") {
+              if (val != "mesh" && val != "job") throw RequestError(400, "source must be mesh or job");
+              sub.job_folder = val == "job";
+            }
             else sub.options[k] = val;
           }
           sub.body = std::move(req.body());

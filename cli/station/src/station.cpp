@@ -28,6 +28,8 @@
 #include "crdbrd/layout/job.hpp"
 #include "crdbrd/layout/layout.hpp"
 #include "crdbrd/layout/sheet.hpp"
+#include "crdbrd/planner/atomic_file.hpp"
+#include "crdbrd/planner/design.hpp"
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/mesh.hpp"
 #include "crdbrd/planner/planner.hpp"
@@ -236,6 +238,32 @@ std::string replace_all(std::string s, const std::string& what, const std::strin
 
 }  // namespace
 
+/// A finished job's upload ({"layout": ..., "design": ...}), read and checked. Throws
+/// crdbrd::Error (bad_format / bad_design) naming `name` and what is wrong.
+struct JobUpload {
+  layout::Layout layout;
+  Design design;
+  std::string layout_json;  ///< the layout.json as sent (placements included, which Layout does not keep)
+};
+JobUpload read_job_upload(const std::string& path, const std::string& name) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  json j;
+  try {
+    j = json::parse(text.str());
+  } catch (const std::exception&) {
+    throw Error(ExitCode::bad_format, name + ": a finished job is JSON: {\"layout\": layout.json, \"design\": design.json}");
+  }
+  if (!j.is_object() || !j.contains("layout") || !j.contains("design"))
+    throw Error(ExitCode::bad_format, name + ": a finished job needs both \"layout\" (layout.json) and \"design\" (design.json)");
+  JobUpload up;
+  up.layout_json = j["layout"].dump(1);
+  up.layout = layout::layout_from_json(up.layout_json, name + " (layout)");
+  up.design = design_from_json(j["design"].dump(), name + " (design)");
+  return up;
+}
+
 /// How often an offline machine is tried again.
 constexpr std::chrono::seconds kReconnectInterval{3};
 
@@ -327,7 +355,45 @@ struct Station::Impl {
     }
   }
 
+  /// The job folder is written: program every sheet for the job's machine, and the job is ready
+  /// (waiting for the operator's start). The message: `what` + "K sheet(s)" + `sheet` + the machine.
+  void program_and_wait(const Job& j, const layout::Layout& lay, const std::string& what, const std::string& sheet) {
+    const Machine* m = machine(j.machine);
+    if (!m) throw Error(ExitCode::usage, "the station has no machine " + j.machine + " (any more)");
+    const auto programs = device::write_job_programs(j.job_dir, device::find_profile(m->profile), {});
+    std::ostringstream msg;
+    msg << what << layout::summarize(lay).sheets << " sheet(s)" << sheet << " for " << m->config.name << " ("
+        << m->profile << "): waiting for the operator's start";
+    publish_job(store->update(
+        j.id,
+        [&](Job& k) {
+          k.state = JobState::ready;
+          k.sheet = 1;
+          k.sheets = static_cast<int>(programs.size());
+          k.progress = 0;
+          k.message = msg.str();
+        },
+        "", {JobState::planning}));
+  }
+
+  /// A finished job (source "job"): rendered into its folder and programmed for the machine.
+  void prepare_job(const Job& j) {
+    try {
+      const JobUpload up = read_job_upload(j.mesh_path, j.name);
+      const layout::Layout& lay = up.layout;
+      const Design& design = up.design;
+      layout::write_job(lay, design, j.job_dir);
+      // The job's own layout.json, as it was sent (write_job wrote it from what Layout keeps).
+      write_file_atomically((fs::path(j.job_dir) / "layout.json").string(), up.layout_json + "\n");
+      program_and_wait(j, lay, "a finished job: " + std::to_string(design.pieces.size()) + " pieces on ", "");
+    } catch (const std::exception& e) {
+      const JobState to = stopping ? JobState::queued : JobState::failed;
+      publish_job(store->set_state(j.id, to, replace_all(e.what(), j.mesh_path, j.name), {JobState::planning}));
+    }
+  }
+
   void plan_job(const Job& j) {
+    if (j.source_kind == "job") return prepare_job(j);
     const auto t0 = Clock::now();
     const double budget = config.limits.plan_seconds;
     bool timed_out = false;
@@ -354,23 +420,7 @@ struct Station::Impl {
       publish("progress", {{"job", j.id}, {"stage", "layout"}, {"fraction", 0.0}});
       const layout::Layout lay = layout::make_layout(r.design, s.layout);
       layout::write_job(lay, r.design, j.job_dir);
-      const Machine* m = machine(j.machine);
-      if (!m) throw Error(ExitCode::usage, "the station has no machine " + j.machine + " (any more)");
-      const auto programs = device::write_job_programs(j.job_dir, device::find_profile(m->profile), {});
-      const layout::LayoutSummary sum = layout::summarize(lay);
-      std::ostringstream msg;
-      msg << r.design.pieces.size() << " pieces on " << sum.sheets << " sheet(s) of " << s.layout.sheet.name
-          << " for " << m->config.name << " (" << m->profile << "): waiting for the operator's start";
-      publish_job(store->update(
-          j.id,
-          [&](Job& k) {
-            k.state = JobState::ready;
-            k.sheet = 1;
-            k.sheets = static_cast<int>(programs.size());
-            k.progress = 0;
-            k.message = msg.str();
-          },
-          "", {JobState::planning}));
+      program_and_wait(j, lay, std::to_string(r.design.pieces.size()) + " pieces on ", " of " + s.layout.sheet.name);
     } catch (const std::exception& e) {
       std::string why = e.what();
       JobState to = JobState::failed;
@@ -636,12 +686,17 @@ Store& Station::store() { return *impl_->store; }
 std::int64_t Station::submit(const Submission& sub) {
   Impl& s = *impl_;
   if (s.stopping) throw RequestError(503, "the station is shutting down");
-  const std::string name = sanitize_name(sub.name.empty() ? "upload.off" : sub.name);
-  std::string ext = fs::path(name).extension().string();
+  const std::string name = sanitize_name(sub.name.empty() ? (sub.job_folder ? "job" : "upload.off") : sub.name);
+  std::string ext = sub.job_folder ? ".job.json" : fs::path(name).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (ext != ".off" && ext != ".stl" && ext != ".obj" && ext != ".ply")
+  if (!sub.job_folder && ext != ".off" && ext != ".stl" && ext != ".obj" && ext != ".ply")
     throw RequestError(400, "name " + name + ": the mesh's file name must end in .off, .stl, .obj or .ply");
-  if (sub.body.empty()) throw RequestError(400, "the request has no mesh: send the mesh file as the body");
+  if (sub.body.empty())
+    throw RequestError(400, sub.job_folder ? "the request has no job: send {\"layout\": ..., \"design\": ...} as the body"
+                                           : "the request has no mesh: send the mesh file as the body");
+  if (sub.job_folder && !sub.options.empty())
+    throw RequestError(400, "a finished job is not planned or laid out again: no options (got " +
+                                sanitize_name(sub.options.begin()->first) + ")");
   if (sub.body.size() > s.config.limits.upload_bytes)
     throw RequestError(413, "the upload has " + std::to_string(sub.body.size()) + " bytes; this station takes at most " +
                                 std::to_string(s.config.limits.upload_bytes) + " (limits.upload_bytes)");
@@ -688,20 +743,21 @@ std::int64_t Station::submit(const Submission& sub) {
   } cleanup{incoming};
   MeshReport report;
   try {
-    load_mesh(incoming.string(), MeshLoadOptions{}, &report);
+    if (sub.job_folder) read_job_upload(incoming.string(), name);  // refused here when it is not one
+    else load_mesh(incoming.string(), MeshLoadOptions{}, &report);
   } catch (const Error& e) {
     throw RequestError(400, replace_all(e.what(), incoming.string(), name));
   } catch (const std::bad_alloc&) {
-    throw RequestError(413, name + ": the mesh is too large to read");
+    throw RequestError(413, name + ": the upload is too large to read");
   }
-  if (report.file_triangles > s.config.limits.triangles)
+  if (!sub.job_folder && report.file_triangles > s.config.limits.triangles)
     throw RequestError(413, name + ": the mesh has " + std::to_string(report.file_triangles) +
                                 " triangles; this station takes at most " + std::to_string(s.config.limits.triangles) +
                                 " (limits.triangles)");
   Job job;
   job.name = name;
   job.state = JobState::queued;
-  job.source_kind = "mesh";
+  job.source_kind = sub.job_folder ? "job" : "mesh";
   job.options_json = options.dump();
   job.machine = machine;
   const Job added = s.store->add_job(job, [&](Job& j) {

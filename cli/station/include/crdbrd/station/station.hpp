@@ -47,6 +47,10 @@ struct Submission {
   std::string body;
   std::map<std::string, std::string> options;
   std::string machine;
+  /// The body is a finished job folder instead of a mesh: the JSON object {"layout": the job's
+  /// layout.json, "design": its design.json} (what `crdbrd submit JOBDIR` sends). It is not
+  /// planned again: its files are rendered and programmed for the machine; options must be empty.
+  bool job_folder = false;
 };
 
 /// Published to subscribers: kind "job" (data: the job), "machine" (the machine) or "progress"
