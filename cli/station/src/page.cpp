@@ -77,7 +77,7 @@ function renderMachines() {
     let tr = document.getElementById("m-" + m.name);
     if (!tr) {
       tr = document.createElement("tr"); tr.id = "m-" + m.name;
-      tr.innerHTML = "<td></td><td class=state></td><td></td><td></td><td></td><td><canvas width=180 height=120></canvas></td>";
+      tr.innerHTML = "<td></td><td class=state></td><td></td><td></td><td></td><td><canvas width=240 height=160></canvas></td>";
       tb.appendChild(tr);
       const o = document.createElement("option"); o.textContent = m.name; document.getElementById("machine").appendChild(o);
     }
@@ -87,28 +87,86 @@ function renderMachines() {
     c[4].textContent = m.device + " / " + m.profile;
   }
 }
+// The sheet's program, parsed into segments [line, x0, y0, x1, y1, cutting]: drawn grey, and red
+// up to the line the machine is executing, so the cut path shows as it goes.
+const programs = new Map();  // machine name -> {job, segs, upto}
+function parseGcode(text) {
+  const segs = []; let x = 0, y = 0, mode = 0, s = 0;
+  text.split("\n").forEach((raw, i) => {
+    const l = raw.replace(/;.*$/, "").replace(/\(.*?\)/g, "").toUpperCase();
+    let nx = x, ny = y, moved = false;
+    for (const m of l.matchAll(/([GXYS])\s*(-?[0-9.]+)/g)) {
+      const v = Number(m[2]);
+      if (m[1] === "G" && (v === 0 || v === 1)) mode = v;
+      else if (m[1] === "X") { nx = v; moved = true; }
+      else if (m[1] === "Y") { ny = v; moved = true; }
+      else if (m[1] === "S") s = v;
+    }
+    if (moved) { segs.push([i, x, y, nx, ny, mode === 1 && s > 0]); x = nx; y = ny; }
+  });
+  return segs;
+}
+function parseHpgl(text) {
+  const segs = []; let x = 0, y = 0;
+  text.split("\n").forEach((raw, i) => {
+    for (const cmd of raw.toUpperCase().split(";")) {
+      const op = cmd.trim().slice(0, 2), nums = cmd.trim().slice(2).split(",").filter(v => v !== "").map(Number);
+      if (op !== "PU" && op !== "PD") continue;
+      for (let k = 0; k + 1 < nums.length; k += 2) { segs.push([i, x, y, nums[k], nums[k + 1], op === "PD"]); x = nums[k]; y = nums[k + 1]; }
+    }
+  });
+  return segs;
+}
+async function loadProgram(name, jobId) {
+  const j = jobs.get(jobId); if (!j) return;
+  for (const ext of ["gcode", "hpgl"]) {
+    const r = await fetch(withToken(`/api/jobs/${jobId}/files/sheet-${j.sheet}.${ext}`), {headers});
+    if (!r.ok) continue;
+    const text = await r.text();
+    programs.set(name, {job: jobId, segs: ext === "gcode" ? parseGcode(text) : parseHpgl(text), upto: -1});
+    drawPath(name);
+    return;
+  }
+}
 function drawPath(name) {
   const tr = document.getElementById("m-" + name); if (!tr) return;
   const cv = tr.querySelector("canvas"), g = cv.getContext("2d"), pts = paths.get(name) || [];
+  const prog = programs.get(name), m = machines.get(name);
   g.clearRect(0, 0, cv.width, cv.height);
-  if (pts.length < 2) return;
+  const segs = prog && m && m.job === prog.job ? prog.segs.filter(q => q[5]) : [];
+  const all = segs.length ? segs.flatMap(q => [[q[1], q[2]], [q[3], q[4]]]) : pts;
+  if (all.length < 2) return;
   let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
-  for (const [x, y] of pts) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
+  for (const [x, y] of all) { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); }
   const s = Math.min((cv.width - 8) / Math.max(1, x1 - x0), (cv.height - 8) / Math.max(1, y1 - y0));
+  const X = x => 4 + (x - x0) * s, Y = y => cv.height - 4 - (y - y0) * s;
+  if (segs.length) {
+    for (const done of [false, true]) {
+      g.strokeStyle = done ? "#c33" : "#bbb"; g.lineWidth = done ? 1.5 : 1; g.beginPath();
+      for (const q of segs) if ((q[0] <= prog.upto) === done) { g.moveTo(X(q[1]), Y(q[2])); g.lineTo(X(q[3]), Y(q[4])); }
+      g.stroke();
+    }
+    return;
+  }
+  // No program to draw (a resumed cut): the head's reported positions.
   g.strokeStyle = "#c33"; g.beginPath();
-  pts.forEach(([x, y], i) => { const px = 4 + (x - x0) * s, py = cv.height - 4 - (y - y0) * s; i ? g.lineTo(px, py) : g.moveTo(px, py); });
+  pts.forEach(([x, y], i) => { i ? g.lineTo(X(x), Y(y)) : g.moveTo(X(x), Y(y)); });
   g.stroke();
 }
 function onEvent(kind, d) {
   if (kind === "job") { jobs.set(d.id, d); renderJobs(); }
   else if (kind === "machine") {
     const was = machines.get(d.name);
-    if (d.job && (!was || was.job !== d.job)) paths.set(d.name, []);
+    if (d.job && (!was || was.job !== d.job)) { paths.set(d.name, []); programs.delete(d.name); loadProgram(d.name, d.job); }
     machines.set(d.name, d); renderMachines();
   } else if (kind === "progress" && d.machine) {
     const m = machines.get(d.machine); if (m) { m.progress = d.fraction; renderMachines(); }
     const j = jobs.get(d.job); if (j) { j.progress = d.fraction; renderJobs(); }
-    const p = paths.get(d.machine) || []; p.push([d.x, d.y]); paths.set(d.machine, p); drawPath(d.machine);
+    const p = paths.get(d.machine) || []; p.push([d.x, d.y]); paths.set(d.machine, p);
+    const prog = programs.get(d.machine);
+    if (prog && d.resumed) programs.delete(d.machine);  // a resume: its lines are not the file's
+    else if (prog && d.line >= 0) prog.upto = Math.max(prog.upto, d.line);
+    drawPath(d.machine);
   }
 }
 async function events() {
@@ -144,6 +202,7 @@ async function load() {
     for (const m of (await api("GET", "/api/machines")).machines) machines.set(m.name, m);
     for (const j of (await api("GET", "/api/jobs")).jobs) jobs.set(j.id, j);
     renderMachines(); renderJobs();
+    for (const m of machines.values()) if (m.job && !programs.has(m.name)) loadProgram(m.name, m.job);
   } catch (e) { document.getElementById("status").textContent = e.message; }
 }
 document.getElementById("jobs").addEventListener("click", async ev => {

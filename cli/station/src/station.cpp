@@ -554,7 +554,11 @@ struct Station::Impl {
                              {"operation", p.operation},
                              {"state", p.state},
                              {"x", p.position_mm.x},
-                             {"y", p.position_mm.y}});
+                             {"y", p.position_mm.y},
+                             // The program line executing (-1: not known now); in sheet-N.gcode/.hpgl
+                             // as the job folder has it unless resumed (a shortened program).
+                             {"line", p.executing_line},
+                             {"resumed", resume}});
       }
     };
     device::CutReport r;

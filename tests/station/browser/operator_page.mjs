@@ -80,13 +80,14 @@ try {
     const s = await state();
     note(s);
     if (s === 'cutting' && !result.progress_seen) {
-      // Live progress: the machine's progress bar moves and its canvas shows the cut path.
+      // Live progress: the machine's progress bar moves and its canvas shows the cut path so far.
       await page.waitForTimeout(1500);
       result.progress_seen = await page.evaluate(() => {
         const bars = [...document.querySelectorAll('#machines progress')].map((b) => Number(b.value));
         const drawn = [...document.querySelectorAll('#machines canvas')].some((c) => {
           const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-          for (let i = 3; i < d.length; i += 4) if (d[i] > 0) return true;
+          // The cut so far is drawn red over the sheet's program in grey.
+          for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && d[i] > 150 && d[i + 1] < 100 && d[i + 2] < 100) return true;
           return false;
         });
         return bars.some((v) => v > 0) && drawn;
