@@ -75,7 +75,6 @@ struct Scratch {
 }  // namespace
 
 struct QualityField::Impl {
-  const Mesh* mesh_ref = nullptr;
   std::vector<Vec3> vertices;                       // relative to the centre
   std::vector<std::array<std::uint32_t, 3>> tris;
   std::vector<Vec3> face_normal;                    // unit, outward
@@ -113,11 +112,35 @@ struct QualityField::Impl {
   }
 
   void rasterize(Vec3 n, int image_res, LayeredImage& img, Scratch& s) const;
-  /// The 3D point (relative to the centre) of a fragment of pixel (i, j).
-  Vec3 hit_point(const LayeredImage& img, int i, int j, float t) const {
-    const double pu = -radius + (i + 0.5) * img.pixel, pv = -radius + (j + 0.5) * img.pixel;
-    return pu * img.u + pv * img.v + static_cast<double>(t) * img.n;
+  /// A plane's offset along its unit normal from the centre (the plane: normal·x = offset).
+  double offset_from_centre(const Plane& plane) const {
+    return plane.offset / norm(plane.normal) - dot(normalized(plane.normal), centre);
   }
+  /// The pixel of image point (pu, pv) (mm from the centre along u, v); false outside the image.
+  bool pixel_at(const LayeredImage& img, double pu, double pv, std::size_t& p) const {
+    const long i = static_cast<long>(std::floor((pu + radius) / img.pixel));
+    const long j = static_cast<long>(std::floor((pv + radius) / img.pixel));
+    if (i < 0 || j < 0 || i >= img.res || j >= img.res) return false;
+    p = static_cast<std::size_t>(j) * static_cast<std::size_t>(img.res) + static_cast<std::size_t>(i);
+    return true;
+  }
+  /// The inside interval [a, b] of pixel p that holds depth o; false when o is outside the solid.
+  static bool interval_at(const LayeredImage& img, std::size_t p, double o, float& a, float& b) {
+    int w = 0;
+    float enter = 0;
+    for (std::uint32_t q = img.start[p]; q < img.start[p + 1]; ++q) {
+      const Fragment& fr = img.frags[q];
+      if (!fr.exit) {
+        if (w++ == 0) enter = fr.t;
+      } else if (w > 0 && --w == 0 && enter <= o && o <= fr.t) {
+        a = enter, b = fr.t;
+        return true;
+      }
+    }
+    return false;
+  }
+  /// The terms of the plane at offset o (from the centre) of the direction img was made for.
+  PlaneQualityTerms terms_on(const LayeredImage& img, double o) const;
   bool visible(const Fragment& f) const { return !any_covered || !covered[f.elem]; }
   double shade(const LayeredImage& img, const Fragment& f) const {
     const double c = dot(img.n, face_normal[elem_tri[f.elem]]);
@@ -271,7 +294,6 @@ QualityField::QualityField(const Mesh& mesh, int resolution) : impl_(std::make_u
   if (resolution < 8 || resolution > 1024)
     throw Error(ExitCode::usage, "plane-quality resolution must be 8..1024 pixels, got " + std::to_string(resolution));
   Impl& m = *impl_;
-  m.mesh_ref = &mesh;
   m.res = resolution;
   m.centre = mesh.bounds().center();
   for (const Vec3& p : mesh.vertices) {
@@ -295,6 +317,7 @@ QualityField::QualityField(const Mesh& mesh, int resolution) : impl_(std::make_u
     const Vec3 a = m.vertices[m.tris[t][0]], b = m.vertices[m.tris[t][1]], c = m.vertices[m.tris[t][2]];
     total_area += 0.5 * norm(cross(b - a, c - a));
   }
+  m.surface_area = total_area;
   m.cell = std::max(m.pixel, std::sqrt(2 * total_area / 4e6));
   m.grid.resize(m.tris.size());
   std::vector<Vec2> poly, next;
@@ -303,7 +326,6 @@ QualityField::QualityField(const Mesh& mesh, int resolution) : impl_(std::make_u
     g.base = static_cast<std::uint32_t>(m.elem_tri.size());
     const Vec3 p[3] = {m.vertices[m.tris[t][0]], m.vertices[m.tris[t][1]], m.vertices[m.tris[t][2]]};
     const double area = 0.5 * norm(cross(p[1] - p[0], p[2] - p[0]));
-    m.surface_area += area;
     int rot = 0;
     for (int r = 1; r < 3; ++r)
       if (norm(p[(r + 1) % 3] - p[r]) > norm(p[(rot + 1) % 3] - p[rot])) rot = r;
@@ -386,17 +408,18 @@ std::vector<double> QualityField::evaluate(Vec3 normal, const std::vector<double
     impl_->evaluate_grid(n, offsets[0], step, static_cast<int>(offsets.size()), out.data(), tl_scratch, tl_image);
     return out;
   }
-  for (std::size_t k = 0; k < offsets.size(); ++k)
-    out[k] = terms(Plane{n, offsets[k] + dot(n, impl_->centre)}).mu_mm2;
+  impl_->rasterize(n, impl_->res, tl_image, tl_scratch);
+  for (std::size_t k = 0; k < offsets.size(); ++k) out[k] = impl_->terms_on(tl_image, offsets[k]).mu_mm2;
   return out;
 }
 
 PlaneQualityTerms QualityField::terms(const Plane& plane) const {
-  const Impl& m = *impl_;
-  const Vec3 n = normalized(plane.normal);
-  const double o = plane.offset / norm(plane.normal) - dot(n, m.centre);
-  m.rasterize(n, m.res, tl_image, tl_scratch);
-  const LayeredImage& img = tl_image;
+  impl_->rasterize(normalized(plane.normal), impl_->res, tl_image, tl_scratch);
+  return impl_->terms_on(tl_image, impl_->offset_from_centre(plane));
+}
+
+PlaneQualityTerms QualityField::Impl::terms_on(const LayeredImage& img, double o) const {
+  const Impl& m = *this;
   const double pa = img.pixel * img.pixel;
   PlaneQualityTerms r;
   double sd = 0, si = 0, sv = 0;
@@ -419,7 +442,7 @@ PlaneQualityTerms QualityField::terms(const Plane& plane) const {
 void QualityField::cover(const Plane& plane) {
   Impl& m = *impl_;
   const Vec3 n = normalized(plane.normal);
-  const double o = plane.offset / norm(plane.normal) - dot(n, m.centre);
+  const double o = m.offset_from_centre(plane);
   // An element is covered when the polygon sees it: its centre projects into the polygon and it
   // is the first surface the ray from there meets (depth within what the pixel's slope allows).
   // Twice the evaluation resolution, so neighbouring surface hides less.
@@ -434,26 +457,14 @@ void QualityField::cover(const Plane& plane) {
     if (std::fabs(c) < 1e-3) continue;  // edge-on: seen by no ray
     const double depth = dot(p, n);
     if (c > 0 ? depth < o : depth > o) continue;  // facing away from the plane
-    const long i = static_cast<long>(std::floor((dot(p, img.u) + m.radius) / pix));
-    const long j = static_cast<long>(std::floor((dot(p, img.v) + m.radius) / pix));
-    if (i < 0 || j < 0 || i >= img.res || j >= img.res) continue;
+    std::size_t px = 0;
+    float a = 0, b = 0;
+    if (!m.pixel_at(img, dot(p, img.u), dot(p, img.v), px) || !Impl::interval_at(img, px, o, a, b)) continue;
     const double ac = std::max(std::fabs(c), 0.2);
     const double tol = 0.75 * pix * std::sqrt(1 - ac * ac) / ac + 1e-3 * pix;
-    const std::size_t q0 = img.start[static_cast<std::size_t>(j) * img.res + i];
-    const std::size_t q1 = img.start[static_cast<std::size_t>(j) * img.res + i + 1];
-    int w = 0;
-    float enter = 0;
-    for (std::size_t q = q0; q < q1; ++q) {
-      const Fragment& fr = img.frags[q];
-      if (!fr.exit) {
-        if (w++ == 0) enter = fr.t;
-      } else if (w > 0 && --w == 0 && enter <= o && o <= fr.t) {
-        if (std::fabs((c > 0 ? fr.t : enter) - depth) <= tol) {
-          m.covered[e] = 1;
-          m.any_covered = true;
-        }
-        break;
-      }
+    if (std::fabs((c > 0 ? b : a) - depth) <= tol) {
+      m.covered[e] = 1;
+      m.any_covered = true;
     }
   }
 }
@@ -470,9 +481,9 @@ double QualityField::covered_fraction() const {
 double QualityField::crossing_length_mm(const Plane& plane, const Plane& other) const {
   const Impl& m = *impl_;
   const Vec3 n = normalized(plane.normal);
-  const double o = plane.offset / norm(plane.normal) - dot(n, m.centre);
+  const double o = m.offset_from_centre(plane);
   const Vec3 mn = normalized(other.normal);
-  const double mo = other.offset / norm(other.normal) - dot(mn, m.centre);
+  const double mo = m.offset_from_centre(other);
   m.rasterize(n, m.res, tl_image, tl_scratch);
   const LayeredImage& img = tl_image;
   // The line on the image: u (mn·U) + v (mn·V) = mo − o (mn·n).
@@ -487,22 +498,9 @@ double QualityField::crossing_length_mm(const Plane& plane, const Plane& other) 
   for (int k = 0; k <= samples; ++k) {
     const double s = -m.radius + k * step;
     const double pu = p0u + s * du, pv = p0v + s * dv;
-    const long i = static_cast<long>(std::floor((pu + m.radius) / img.pixel));
-    const long j = static_cast<long>(std::floor((pv + m.radius) / img.pixel));
-    if (i < 0 || j < 0 || i >= img.res || j >= img.res) continue;
-    const std::size_t p = static_cast<std::size_t>(j) * img.res + static_cast<std::size_t>(i);
-    int w = 0;
-    float enter = 0;
-    bool in = false;
-    for (std::uint32_t q = img.start[p]; q < img.start[p + 1] && !in; ++q) {
-      const Fragment& fr = img.frags[q];
-      if (!fr.exit) {
-        if (w++ == 0) enter = fr.t;
-      } else if (w > 0 && --w == 0) {
-        in = enter <= o && o <= fr.t;
-      }
-    }
-    inside += in;
+    std::size_t px = 0;
+    float lo = 0, hi = 0;
+    inside += m.pixel_at(img, pu, pv, px) && Impl::interval_at(img, px, o, lo, hi);
   }
   return inside * step;
 }
