@@ -14,11 +14,13 @@
 ///
 /// Usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]... [--sheet WxH]
 ///                             [--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM]
-///                             [--design FILE]... [--seed N]
+///                             [--design FILE]... [--seed N] [--evaluations N]
 ///   --time S     nester budget per instance / tile set, seconds (default 60)
 ///   --threads N  nester threads (default 2)
 ///   --only NAME  run only these ESICUP instances
 ///   --seed N     the nester's seed (default 1)
+///   --evaluations N  the nester's evaluation budget (layouts decoded and overlap moves): with a
+///                long --time, a deterministic run whose time measures speed alone
 ///   --simplify MM  nest the pieces' outlines simplified by MM (Douglas-Peucker; default 0: as
 ///                planned)
 ///   --libnest2d-only  skip crdbrd's nester (baseline figures only)
@@ -46,6 +48,7 @@ using namespace crdbrd;
 using Clock = std::chrono::steady_clock;
 bool g_skip_crdbrd = false;  ///< --libnest2d-only
 unsigned g_seed = 1;         ///< --seed: the nester's seed
+long g_evaluations = 1'000'000'000;  ///< --evaluations: the nester's evaluation budget
 double g_simplify_mm = 0;    ///< --simplify: Douglas-Peucker tolerance for the pieces' outlines
 
 double seconds_since(Clock::time_point t0) {
@@ -83,7 +86,7 @@ void strip_part(const std::filesystem::path& dir, const std::vector<std::string>
     const std::vector<layout::NestItem> items = nesting::esicup_nest_items(inst);
     layout::NestOptions o;
     o.time_limit_s = budget;
-    o.max_evaluations = 1'000'000'000;
+    o.max_evaluations = g_evaluations;
     o.threads = threads;
     o.seed = g_seed;
     std::string density = "-", evals = "-", check = "-";
@@ -144,7 +147,7 @@ void sheet_part(const std::vector<TileSet>& sets, double budget, int threads) {
     }
     layout::NestOptions o;
     o.time_limit_s = budget;
-    o.max_evaluations = 1'000'000'000;
+    o.max_evaluations = g_evaluations;
     o.threads = threads;
     o.seed = g_seed;
     o.margin_mm = margin;
@@ -213,6 +216,7 @@ int main(int argc, char** argv) {
     else if (a == "--only") only.push_back(next());
     else if (a == "--design") design_files.push_back(next());
     else if (a == "--seed") g_seed = unsigned(std::stoul(next()));
+    else if (a == "--evaluations") g_evaluations = std::stol(next());
     else if (a == "--no-strip") strip = false;
     else if (a == "--no-sheets") sheets = false;
     else if (a == "--libnest2d-only") g_skip_crdbrd = true;
@@ -226,7 +230,7 @@ int main(int argc, char** argv) {
     else {
       std::fprintf(stderr,
                    "usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]... "
-                   "[--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM] [--sheet WxH] [--design FILE]... [--seed N]\n");
+                   "[--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM] [--sheet WxH] [--design FILE]... [--seed N] [--evaluations N]\n");
       return 2;
     }
   }
