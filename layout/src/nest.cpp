@@ -37,9 +37,10 @@
 ///    swaps with a smaller placed part.
 ///  - Strip, the last kOmShare of the budget: overlap minimisation from the best layout (see
 ///    compress(): shorten the strip by a slice, then separate the parts again by guided local
-///    search on their penetration depths, measured on the same cached NFPs). Two chains with their
-///    own seeds and halves of the remaining evaluations, in parallel when there are two threads.
-///    Its layouts are checked exactly before they are used.
+///    search on a loss from their penetration depths, measured on the same cached NFPs; a failed
+///    separation is kept in a pool and disrupted rather than given up). Each separation pass runs
+///    kWorkers workers from the same state, one per thread, and keeps the best. Its layouts are
+///    checked exactly before they are used.
 /// Why not libnest2d: it overlaps concave parts (it nests convex hulls or gets NFPs of concave
 /// shapes wrong), which would cut slits through neighbouring tiles; here every NFP is exact.
 ///
@@ -52,11 +53,13 @@
 /// batch has a fixed size whatever the thread count and ties go to the lowest index, so the result
 /// depends only on the seed and max_evaluations (unless time_limit_s stops the search first); the
 /// switch to overlap minimisation comes at kOmShare of the evaluations (or of the time), each of its
-/// moves counts as an evaluation and its chains have fixed seeds and budgets.
+/// moves counts as an evaluation, its workers have fixed seeds and the best pass is chosen by its
+/// loss (ties: the first worker), whoever ran it.
 #include "crdbrd/layout/nest.hpp"
 
 #include <algorithm>
 #include <atomic>
+#include <barrier>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -87,16 +90,26 @@ constexpr int kStall = 40;
 constexpr int kTargeted = 50;
 constexpr long kKick = 300;      // steps without a new best before a restart from the best, shaken
 // Overlap minimisation (strip, see compress()).
-constexpr double kOmShare = 0.7;     // share of the budget (time and evaluations) it gets
-constexpr int kExact = 10;           // percent of moves that first look for a free position
-constexpr int kGlobal = 40;          // samples per move over the whole strip
-constexpr int kLocal = 40;           // samples per move near the part
-constexpr int kStrikes = 3;          // restarts from the best state of a separation
-constexpr int kNoImprove = 40;       // passes without a better total before a strike
-constexpr double kWeightUp = 1.3;    // weight growth of a pair that still overlaps
-constexpr int kRetries = 3;          // disruptions of a failed separation
-constexpr double kShrink0 = 0.005;   // first slice, share of the length
-constexpr double kShrinkMin = 0.0005;
+constexpr double kOmShare = 0.9;     // share of the budget (time and evaluations) it gets
+constexpr int kWorkers = 2;          // separation workers per pass (the best pass is kept)
+constexpr double kExploreShare = 0.8;  // of its budget: exploration, the rest compression
+constexpr double kExploreStep = 0.001;  // exploration: shrink after a success, share of the length
+constexpr double kCompressFrom = 0.0005, kCompressTo = 0.00001;  // compression slices, same
+constexpr int kExploreNoImprove = 200, kExploreStrikes = 3;  // separation: passes without gain, strikes
+constexpr int kCompressNoImprove = 100, kCompressStrikes = 5;
+constexpr int kContainerSamples = 50;  // samples per move over the whole strip
+constexpr int kFocusSamples = 25;      // samples per move within the part's size around it
+constexpr int kDescents = 3;           // best samples refined by coordinate descent
+constexpr double kUnique = 0.05;       // samples closer than this x least extent are the same
+constexpr double kCoarse0 = 0.25, kCoarse1 = 0.02;  // descent steps (x least extent): first
+constexpr double kFine0 = 0.01, kFine1 = 0.001;     // and final refinement
+constexpr double kStepUp = 1.1, kStepDown = 0.5;    // descent step on success / failure
+constexpr double kWeightMin = 1.2, kWeightMax = 2.0;  // weight growth of an overlapping pair
+constexpr double kWeightDecay = 0.95;                 // and decay of the others (never below 1)
+constexpr double kEpsDiam = 0.01;      // least loss of an overlap, x the larger diameter
+constexpr double kLargeShare = 0.75;   // disruption: large parts make up this share of the area
+constexpr double kPoolSpread = 0.25;   // pool choice: |N(0, this)| x pool size
+constexpr std::size_t kPool = 32;      // failed layouts kept at one length
 constexpr double kSimplifyRel = 4e-4;  // simplification tolerance / part size
 constexpr std::size_t kSimplifyAbove = 24;  // vertices; fewer: exact shape
 constexpr std::size_t kMaxPieces = 20;      // convex pieces per part before it is coarsened
@@ -119,6 +132,7 @@ Vec2 rotate(Vec2 p, double deg) {
 struct Orient {
   double deg = 0;
   Box box;                   // the true (rotated) part
+  Box nbox;                  // its nesting shape (the pieces' bounds)
   double maxx_mm = 0;        // true rotated extent to the right of the reference, mm
   std::vector<Path> pieces;  // convex pieces of the nesting shape
   int canon = -1;            // the orient of the same type these pieces are an exact quarter-turn
@@ -217,7 +231,7 @@ class Nester {
   // Overlap minimisation (strip): see compress().
   double penetration(int fixed, int moving, cInt tx, cInt ty);
   Layout compress(const Layout& start, long budget, Clock::time_point deadline, std::uint64_t seed,
-                  long& used);
+                  int workers, int threads, long& used);
 
   const std::vector<NestItem>& items_;
   bool strip_;
@@ -231,6 +245,7 @@ class Nester {
   std::vector<Vec2> centers_;      // mm: internal frame = item frame shifted by -center
   double usable_area_ = 0;
   std::unique_ptr<std::once_flag[]> nfp_flags_, canon_flags_;
+  std::unique_ptr<std::atomic<bool>[]> nfp_ready_;  // fast path past nfp_flags_ once computed
   std::vector<Nfp> nfp_cache_, canon_cache_;
 };
 
@@ -409,7 +424,12 @@ void Nester::prepare(double width_mm, double height_mm) {
   }
 
   const std::size_t O = orients_.size();
+  for (Orient& o : orients_) {
+    Paths all(o.pieces.begin(), o.pieces.end());
+    o.nbox = bounds(all);
+  }
   nfp_flags_ = std::make_unique<std::once_flag[]>(O * O);
+  nfp_ready_ = std::make_unique<std::atomic<bool>[]>(O * O);
   nfp_cache_.resize(O * O);
   // Canonical NFPs: (canonical orient A, canonical orient B, quarter turns of B relative to A).
   canon_flags_ = std::make_unique<std::once_flag[]>(O * O * 4);
@@ -424,6 +444,7 @@ bool Nester::fits_empty(const Orient& o) const {
 
 const Nfp& Nester::nfp(int fixed, int moving) {
   const std::size_t k = std::size_t(fixed) * orients_.size() + std::size_t(moving);
+  if (nfp_ready_[k].load(std::memory_order_acquire)) return nfp_cache_[k];
   std::call_once(nfp_flags_[k], [&] {
     Nfp& n = nfp_cache_[k];
     const Orient &A = orients_[fixed], &B = orients_[moving];
@@ -447,6 +468,7 @@ const Nfp& Nester::nfp(int fixed, int moving) {
       n.ring_box.push_back(bounds(p));
       n.ring_sign.push_back(CL::Area(p) >= 0 ? 1 : -1);
     }
+    nfp_ready_[k].store(true, std::memory_order_release);
   });
   return nfp_cache_[k];
 }
@@ -815,41 +837,59 @@ double Nester::penetration(int fixed, int moving, cInt tx, cInt ty) {
   return d <= double(kEps) ? 0 : d;
 }
 
-// Overlap minimisation on a strip of fixed length (the outer loop of Egeblad / Imamichi /
-// sparrow): from a feasible layout of length L, the strip is shortened by removing a vertical
-// slice at a random x (parts right of it move left), then the overlap is driven back to zero by
-// moving one overlapping part at a time to the position (sampled globally and locally, then
-// refined by coordinate descent, over its allowed rotations) with the least weighted penetration
-// depth; pairs that stay overlapping weigh more and more (guided local search). Success: a new
-// feasible layout, shorten again; failure: back to the last feasible one, with a smaller slice.
+// Overlap minimisation on a strip of fixed length (the scheme of Egeblad, Imamichi and, most
+// directly, Gardeyn & Wauters' sparrow): the strip is shortened by removing a thin vertical slice
+// at a random x (parts right of it move left), then the overlap is driven back to zero by moving
+// one overlapping part at a time to the position of least weighted loss (sampled over the strip
+// and around the part, the best few refined by coordinate descent, over its allowed rotations);
+// pairs that stay overlapping weigh more and more (guided local search).
+//  - Loss of an overlapping pair: (penetration depth + 1 % of the larger diameter) times the
+//    geometric mean of the two parts' sizes (sqrt of area): a tiny overlap is never free, and an
+//    overlap with a large part costs more than one with a small part that can move away.
+//  - Exploration (the first kExploreShare of the budget): after a success the strip shrinks by
+//    kExploreStep; a failed separation is kept in a pool of infeasible layouts of that length, and
+//    the search goes on from one of them (biased to the least loss), disrupted by two large parts
+//    of different shapes trading places (the parts lying on them move along). It never gives the
+//    length back.
+//  - Compression (the rest): from the shortest feasible layout, slices from kCompressFrom down to
+//    kCompressTo of the length over the remaining budget; a failure goes back to that layout.
 // Only a layout with no overlap at all (exact test on the NFPs) is ever returned.
 Layout Nester::compress(const Layout& start, long budget, Clock::time_point deadline,
-                        std::uint64_t seed, long& used) {
+                        std::uint64_t seed, int workers, int threads, long& used) {
   used = 0;
   const std::size_t n = items_.size();
   struct P {
     int o;
     cInt x, y;
   };
-  std::vector<P> cur(n);
+  using State = std::vector<P>;
+  // A separation worker's copy of the state, with its pair losses (ov, n x n), the index of its
+  // parts by x (xs, see cost) and its own random draws.
+  struct Work {
+    State s;
+    std::vector<double> ov;
+    std::vector<std::pair<cInt, std::size_t>> xs;
+    std::mt19937_64 rng;
+    long moves = 0;
+  };
+  State cur(n);
   std::vector<char> have(n, 0);
   for (const auto* list : {&start.placed, &start.deferred})
     for (const Placed& p : *list)
       if (p.sheet >= 0) cur[p.item] = {p.orient, p.x, p.y}, have[p.item] = 1;
   for (std::size_t i = 0; i < n; ++i)
     if (!have[i]) return start;
-  auto right = [&](const std::vector<P>& s) {
+  const auto t_start = Clock::now();
+  auto right = [&](const State& s) {
     cInt r = 0;
     for (const P& p : s) r = std::max(r, p.x + orients_[p.o].box.maxx);
     return r;
   };
   std::mt19937_64 rng(seed);
-  auto unif = [&](double a, double b) { return a + (b - a) * double(rng() >> 11) * (1.0 / 9007199254740992.0); };
-  auto rint = [&](cInt a, cInt b) { return b <= a ? a : a + cInt(rng() % std::uint64_t(b - a + 1)); };
-  cInt L = right(cur);
-  std::vector<P> best_state = cur;
-  cInt best_L = L;
-  // Inner-fit ranges of an orient for strip length L (right edges <= L).
+  auto rint = [](std::mt19937_64& g, cInt a, cInt b) {
+    return b <= a ? a : a + cInt(g() % std::uint64_t(b - a + 1));
+  };
+  // Inner-fit ranges of an orient for strip length len (right edges <= len).
   auto xr = [&](int o, cInt len) {
     const Orient& ori = orients_[o];
     const cInt x0 = margin_ - ori.box.minx;
@@ -860,199 +900,434 @@ Layout Nester::compress(const Layout& start, long budget, Clock::time_point dead
     const cInt y0 = margin_ - ori.box.miny;
     return std::pair<cInt, cInt>{y0, std::max(y0, H_ - margin_ - ori.box.maxy)};
   };
-  std::vector<double> w(n * n, 1.0), ov(n * n, 0.0);
-  auto pair_pen = [&](const std::vector<P>& s, std::size_t i, std::size_t j) {
-    return penetration(s[j].o, s[i].o, s[i].x - s[j].x, s[i].y - s[j].y);
+  auto clamp_in = [&](P& p, cInt len) {
+    const auto [x0, x1] = xr(p.o, len);
+    const auto [y0, y1] = yr(p.o);
+    p.x = std::clamp(p.x, x0, x1);
+    p.y = std::clamp(p.y, y0, y1);
   };
-  auto recompute_row = [&](const std::vector<P>& s, std::size_t i) {
+  // Per part: size (sqrt of its area), diameter and least extent, grid units.
+  std::vector<double> size(n), diam(n), min_dim(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Box& b = orients_[item_orients_[i][0]].box;
+    size[i] = std::sqrt(item_area_[i]);
+    diam[i] = std::hypot(double(b.maxx - b.minx), double(b.maxy - b.miny));
+    min_dim[i] = double(std::min(b.maxx - b.minx, b.maxy - b.miny));
+  }
+  // Pair loss of a penetration depth d between parts i and j.
+  std::vector<double> eps(n * n), pen(n * n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j) {
+      eps[i * n + j] = kEpsDiam * std::max(diam[i], diam[j]);
+      pen[i * n + j] = std::sqrt(size[i] * size[j]);
+    }
+  auto loss = [&](std::size_t i, std::size_t j, double d) {
+    return d > 0 ? (d + eps[i * n + j]) * pen[i * n + j] : 0.0;
+  };
+  std::vector<double> w(n * n, 1.0);  // guided-local-search weights, shared by the workers
+  // Boxes of two placed orients apart (then so are the parts: no penetration)?
+  auto apart = [&](int oi, cInt xi, cInt yi, const P& pj) {
+    const Box& a = orients_[oi].nbox;
+    const Box& b = orients_[pj.o].nbox;
+    return xi + a.maxx <= pj.x + b.minx || xi + a.minx >= pj.x + b.maxx ||
+           yi + a.maxy <= pj.y + b.miny || yi + a.miny >= pj.y + b.maxy;
+  };
+  auto pair_loss = [&](const State& s, std::size_t i, std::size_t j) {
+    if (apart(s[i].o, s[i].x, s[i].y, s[j])) return 0.0;
+    return loss(i, j, penetration(s[j].o, s[i].o, s[i].x - s[j].x, s[i].y - s[j].y));
+  };
+  auto recompute_row = [&](Work& k, std::size_t i) {
     for (std::size_t j = 0; j < n; ++j) {
       if (j == i) continue;
-      const double v = pair_pen(s, i, j);
-      ov[i * n + j] = ov[j * n + i] = v;
+      const double v = pair_loss(k.s, i, j);
+      k.ov[i * n + j] = k.ov[j * n + i] = v;
     }
   };
-  auto recompute_all = [&](const std::vector<P>& s) {
-    std::fill(ov.begin(), ov.end(), 0.0);
+  auto recompute_all = [&](Work& k) {
+    k.ov.assign(n * n, 0.0);
     for (std::size_t i = 0; i < n; ++i)
-      for (std::size_t j = i + 1; j < n; ++j) ov[i * n + j] = ov[j * n + i] = pair_pen(s, i, j);
+      for (std::size_t j = i + 1; j < n; ++j) k.ov[i * n + j] = k.ov[j * n + i] = pair_loss(k.s, i, j);
   };
-  auto total = [&] {
+  auto total = [&](const Work& k) {
     double t = 0;
     for (std::size_t i = 0; i < n; ++i)
-      for (std::size_t j = i + 1; j < n; ++j) t += ov[i * n + j];
+      for (std::size_t j = i + 1; j < n; ++j) t += k.ov[i * n + j];
     return t;
   };
-  // Weighted penetration of part i at (o, x, y) against all others; stops above `cutoff`.
-  auto cost = [&](const std::vector<P>& s, std::size_t i, int o, cInt x, cInt y, double cutoff) {
+  auto weighted_total = [&](const Work& k) {
+    double t = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t j = i + 1; j < n; ++j) t += w[i * n + j] * k.ov[i * n + j];
+    return t;
+  };
+  // The parts of the state being separated, sorted by the left edge of their nesting box: a
+  // query box meets only those from its left edge minus the widest box to its right edge.
+  cInt widest = 0;
+  for (const Orient& o : orients_) widest = std::max(widest, o.nbox.maxx - o.nbox.minx);
+  auto left_key = [&](const P& p) { return p.x + orients_[p.o].nbox.minx; };
+  auto index_all = [&](Work& k) {
+    k.xs.resize(n);
+    for (std::size_t i = 0; i < n; ++i) k.xs[i] = {left_key(k.s[i]), i};
+    std::sort(k.xs.begin(), k.xs.end());
+  };
+  auto index_move = [&](Work& k, std::size_t i, const P& to) {
+    auto& xs = k.xs;
+    xs.erase(std::lower_bound(xs.begin(), xs.end(), std::pair<cInt, std::size_t>{left_key(k.s[i]), i}));
+    const std::pair<cInt, std::size_t> e{left_key(to), i};
+    xs.insert(std::lower_bound(xs.begin(), xs.end(), e), e);
+    k.s[i] = to;
+  };
+  // Weighted loss of part i at (o, x, y) against all others; stops once at or above `cutoff`.
+  auto cost = [&](const Work& k, std::size_t i, int o, cInt x, cInt y, double cutoff) {
+    const State& s = k.s;
+    const auto& xs = k.xs;
     double f = 0;
-    for (std::size_t j = 0; j < n && f < cutoff; ++j) {
-      if (j == i) continue;
-      const double v = penetration(s[j].o, o, x - s[j].x, y - s[j].y);
-      if (v > 0) f += w[i * n + j] * v;
+    const Box& nb = orients_[o].nbox;
+    const cInt qa = x + nb.minx - widest, qb = x + nb.maxx;
+    auto it = std::lower_bound(xs.begin(), xs.end(), std::pair<cInt, std::size_t>{qa, 0});
+    for (; it != xs.end() && it->first < qb && f < cutoff; ++it) {
+      const std::size_t j = it->second;
+      if (j == i || apart(o, x, y, s[j])) continue;
+      const double d = penetration(s[j].o, o, x - s[j].x, y - s[j].y);
+      if (d > 0) f += w[i * n + j] * loss(i, j, d);
     }
     return f;
   };
-  auto move_item = [&](std::vector<P>& s, std::size_t i, cInt len) {
+  struct Sample {
+    P p;
+    double f;
+  };
+  // Moves part i of s to the position of least weighted loss found.
+  auto move_item = [&](Work& k, std::size_t i, cInt len) {
+    const State& s = k.s;
+    std::mt19937_64& g = k.rng;
     const std::vector<int>& os = item_orients_[i];
-    P b = s[i];
-    double bf = cost(s, i, b.o, b.x, b.y, std::numeric_limits<double>::max());
-    if (bf == 0) return;
-    const Orient& ori = orients_[b.o];
-    const double size = double(std::max(ori.box.maxx - ori.box.minx, ori.box.maxy - ori.box.miny));
-    if (int(rng() % 100) < kExact) {
-      // A free position (exact feasible region of the others, bottom-left-most), if there is one.
-      std::vector<Placed> pl(n);
-      std::vector<const Placed*> on;
-      on.reserve(n);
-      for (std::size_t j = 0; j < n; ++j) {
-        pl[j] = {int(j), s[j].o, 0, s[j].x, s[j].y};
-        if (j != i) on.push_back(&pl[j]);
-      }
-      for (int o : os) {
-        IntPoint pos;
-        if (!best_position(o, on, len + margin_, pos, nullptr)) continue;
-        if (cost(s, i, o, pos.X, pos.Y, 1e-300) == 0) {
-          s[i] = {o, pos.X, pos.Y};
-          recompute_row(s, i);
+    const P c = s[i];
+    const double here = cost(k, i, c.o, c.x, c.y, std::numeric_limits<double>::max());
+    if (here == 0) return;
+    // The best kDescents samples, at least kUnique * least extent apart.
+    const double unique = kUnique * min_dim[i];
+    std::vector<Sample> top;
+    top.reserve(kDescents + 1);
+    auto bound = [&] { return top.size() < std::size_t(kDescents) ? std::numeric_limits<double>::max() : top.back().f; };
+    auto report = [&](const P& p, double f) {
+      if (f >= bound()) return;
+      for (std::size_t t = 0; t < top.size(); ++t) {
+        if (top[t].p.o == p.o && std::abs(double(top[t].p.x - p.x)) < unique &&
+            std::abs(double(top[t].p.y - p.y)) < unique) {
+          if (f < top[t].f) {
+            top.erase(top.begin() + std::ptrdiff_t(t));
+            break;
+          }
           return;
         }
       }
-    }
-    auto tryp = [&](int o, cInt x, cInt y) {
-      const auto [x0, x1] = xr(o, len);
-      const auto [y0, y1] = yr(o);
-      x = std::clamp(x, x0, x1);
-      y = std::clamp(y, y0, y1);
-      const double f = cost(s, i, o, x, y, bf);
-      if (f < bf) bf = f, b = {o, x, y};
+      auto at = std::find_if(top.begin(), top.end(), [&](const Sample& t) { return f < t.f; });
+      top.insert(at, {p, f});
+      if (top.size() > std::size_t(kDescents)) top.pop_back();
     };
-    for (int k = 0; k < kGlobal && bf > 0; ++k) {
-      const int o = os[rng() % os.size()];
+    auto eval = [&](P p, double cutoff) {
+      clamp_in(p, len);
+      return Sample{p, cost(k, i, p.o, p.x, p.y, cutoff)};
+    };
+    report(c, here);
+    const Box& cb = orients_[c.o].box;
+    const cInt hw = (cb.maxx - cb.minx) / 2, hh = (cb.maxy - cb.miny) / 2;
+    for (int q = 0; q < kFocusSamples && top.front().f > 0; ++q) {
+      const int o = os[g() % os.size()];
+      const Sample t = eval({o, c.x + rint(g, -hw, hw), c.y + rint(g, -hh, hh)}, bound());
+      report(t.p, t.f);
+    }
+    for (int q = 0; q < kContainerSamples && top.front().f > 0; ++q) {
+      const int o = os[g() % os.size()];
       const auto [x0, x1] = xr(o, len);
       const auto [y0, y1] = yr(o);
-      tryp(o, rint(x0, x1), rint(y0, y1));
+      const Sample t = eval({o, rint(g, x0, x1), rint(g, y0, y1)}, bound());
+      report(t.p, t.f);
     }
-    const P c = s[i];
-    for (int k = 0; k < kLocal && bf > 0; ++k) {
-      const double r = size * (k < kLocal / 2 ? 0.05 : 0.25);
-      const int o = (rng() % 5 == 0) ? os[rng() % os.size()] : c.o;
-      tryp(o, c.x + cInt(unif(-r, r)), c.y + cInt(unif(-r, r)));
+    // Coordinate descent: two candidates on a random axis (horizontal, vertical, diagonals), the
+    // step grows on success and halves on failure (then the axis changes).
+    auto descend = [&](Sample from, double step0, double limit) {
+      double sx = step0, sy = step0;
+      int axis = int(g() % 4);
+      for (int it = 0; it < 1000 && from.f > 0 && (sx >= limit || sy >= limit); ++it) {
+        const int dx = axis == 1 ? 0 : 1, dy = axis == 0 ? 0 : (axis == 3 ? -1 : 1);
+        const cInt ax = cInt(std::llround(sx)) * dx, ay = cInt(std::llround(sy)) * dy;
+        const Sample a = eval({from.p.o, from.p.x + ax, from.p.y + ay}, from.f);
+        const Sample b = eval({from.p.o, from.p.x - ax, from.p.y - ay}, from.f);
+        const Sample& m = b.f < a.f ? b : a;
+        const bool better = m.f < from.f;
+        if (m.f <= from.f) from = m;
+        const double mul = better ? kStepUp : kStepDown;
+        if (axis == 0) sx *= mul;
+        else if (axis == 1) sy *= mul;
+        else sx *= std::sqrt(mul), sy *= std::sqrt(mul);
+        if (!better) axis = int(g() % 4);
+      }
+      return from;
+    };
+    const std::vector<Sample> starts = top;
+    for (const Sample& t : starts) {
+      if (top.front().f == 0) break;
+      const Sample d = descend(t, kCoarse0 * min_dim[i], kCoarse1 * min_dim[i]);
+      report(d.p, d.f);
     }
-    // Coordinate descent from the best sample.
-    double step = size * 0.02;
-    while (bf > 0 && step >= 1) {
-      const P from = b;
-      const cInt d = cInt(step);
-      tryp(from.o, from.x + d, from.y);
-      tryp(from.o, from.x - d, from.y);
-      tryp(from.o, from.x, from.y + d);
-      tryp(from.o, from.x, from.y - d);
-      if (b.x == from.x && b.y == from.y) step *= 0.5;
-    }
-    s[i] = b;
-    recompute_row(s, i);
+    Sample best = top.front();
+    if (best.f > 0) best = descend(best, kFine0 * min_dim[i], std::max(1.0, kFine1 * min_dim[i]));
+    index_move(k, i, best.p);
+    recompute_row(k, i);
   };
-  // Drives the overlap of s to zero within length len; false if it could not.
-  auto separate = [&](std::vector<P>& s, cInt len) {
-    std::fill(w.begin(), w.end(), 1.0);
-    recompute_all(s);
-    double tot = total();
-    if (tot == 0) return true;
-    std::vector<P> best_s = s;
-    double best_t = tot;
+  auto out_of_budget = [&](long limit, Clock::time_point until) {
+    return used >= limit || Clock::now() > until;
+  };
+  // One pass: every overlapping part of k moved once, in random order.
+  auto pass = [&](Work& k, cInt len) {
     std::vector<std::size_t> idx;
-    for (int strike = 0; strike < kStrikes; ++strike) {
-      int no_improve = 0;
-      while (no_improve < kNoImprove) {
-        if (used >= budget || Clock::now() > deadline) return false;
-        idx.clear();
-        for (std::size_t i = 0; i < n; ++i) {
-          bool any = false;
-          for (std::size_t j = 0; j < n && !any; ++j) any = ov[i * n + j] > 0;
-          if (any) idx.push_back(i);
+    for (std::size_t i = 0; i < n; ++i) {
+      bool any = false;
+      for (std::size_t j = 0; j < n && !any; ++j) any = k.ov[i * n + j] > 0;
+      if (any) idx.push_back(i);
+    }
+    std::shuffle(idx.begin(), idx.end(), k.rng);
+    for (std::size_t i : idx) move_item(k, i, len);
+    k.moves += long(idx.size());
+  };
+  std::vector<Work> team(std::size_t(std::max(1, workers)));
+  for (std::size_t t = 0; t < team.size(); ++t) team[t].rng.seed(mix(seed ^ mix(std::uint64_t(t) + 11)));
+  // The workers each make a pass from m, on as many threads as there are (helpers kept for the
+  // whole call, woken per pass); m becomes the one with the least weighted loss (ties: the
+  // first), whatever the thread count.
+  const int nt = std::min<int>(threads, int(team.size()));
+  cInt pass_len = 0;
+  std::atomic<std::size_t> next{0};
+  bool stop = false;
+  auto run_some = [&] {
+    for (std::size_t t = next++; t < team.size(); t = next++) pass(team[t], pass_len);
+  };
+  std::barrier<> gate(nt);
+  std::vector<std::jthread> helpers;
+  for (int t = 1; t < nt; ++t)
+    helpers.emplace_back([&] {
+      for (;;) {
+        gate.arrive_and_wait();  // a pass starts (or the call ends)
+        if (stop) return;
+        run_some();
+        gate.arrive_and_wait();  // the pass is done
+      }
+    });
+  struct Stop {
+    std::barrier<>& gate;
+    bool& stop;
+    bool helpers;
+    ~Stop() {
+      if (!helpers) return;
+      stop = true;
+      gate.arrive_and_wait();
+    }
+  } stopper{gate, stop, nt > 1};
+  auto team_pass = [&](Work& m, cInt len) {
+    for (Work& k : team) k.s = m.s, k.ov = m.ov, k.xs = m.xs, k.moves = 0;
+    pass_len = len;
+    next = 0;
+    if (nt > 1) gate.arrive_and_wait();
+    run_some();
+    if (nt > 1) gate.arrive_and_wait();
+    std::size_t pick = 0;
+    double best = std::numeric_limits<double>::max();
+    for (std::size_t t = 0; t < team.size(); ++t) {
+      used += team[t].moves;
+      const double v = weighted_total(team[t]);
+      if (v < best) best = v, pick = t;
+    }
+    std::swap(m.s, team[pick].s);
+    std::swap(m.ov, team[pick].ov);
+    std::swap(m.xs, team[pick].xs);
+  };
+  // Guided local search: drives the loss of m to zero within length len; false if it could not
+  // (m is then the least-loss state found). The weights carry over between calls.
+  auto separate = [&](Work& m, cInt len, int no_improve_limit, int strike_limit, long limit,
+                      Clock::time_point until) {
+    recompute_all(m);
+    index_all(m);
+    double min_loss = total(m);
+    if (min_loss == 0) return true;
+    State best_s = m.s;
+    for (int strikes = 0; strikes < strike_limit;) {
+      const double initial = total(m);
+      for (int no_improve = 0; no_improve < no_improve_limit;) {
+        if (out_of_budget(limit, until)) {
+          m.s = best_s;
+          return false;
         }
-        std::shuffle(idx.begin(), idx.end(), rng);
-        for (std::size_t i : idx) {
-          move_item(s, i, len);
-          ++used;
+        team_pass(m, len);
+        const double l = total(m);
+        if (l == 0) return true;
+        if (l < min_loss) {
+          if (l < min_loss * 0.98) no_improve = 0;
+          min_loss = l;
+          best_s = m.s;
+        } else {
+          ++no_improve;
         }
-        tot = total();
-        if (tot == 0) return true;
-        if (tot < best_t) best_t = tot, best_s = s, no_improve = 0;
-        else ++no_improve;
+        double max_loss = 0;
+        for (double v : m.ov) max_loss = std::max(max_loss, v);
         for (std::size_t i = 0; i < n; ++i)
           for (std::size_t j = i + 1; j < n; ++j) {
             double& v = w[i * n + j];
-            if (ov[i * n + j] > 0) v *= kWeightUp;
-            else v = std::max(1.0, v * 0.95);
+            const double o = m.ov[i * n + j];
+            v = std::max(1.0, v * (o > 0 ? kWeightMin + (kWeightMax - kWeightMin) * o / max_loss : kWeightDecay));
             w[j * n + i] = v;
           }
       }
-      s = best_s;
-      recompute_all(s);
+      if (initial * 0.98 <= min_loss) ++strikes;
+      else strikes = 0;
+      m.s = best_s;
+      recompute_all(m);
+      index_all(m);
     }
     return false;
   };
-  double ratio = kShrink0;
-  while (used < budget && Clock::now() < deadline) {
-    const cInt len = cInt(double(L) * (1 - ratio));
-    std::vector<P> s = cur;
-    // Remove a vertical slice [cut, cut + (L - len)): parts right of it move left.
-    const cInt cut = rint(0, len);
-    const cInt dl = L - len;
-    for (std::size_t i = 0; i < n; ++i) {
-      P& p = s[i];
+  auto reset_weights = [&] { std::fill(w.begin(), w.end(), 1.0); };
+  // s shortened from length L to len: a slice [cut, cut + L - len) removed at a random x.
+  auto shrink = [&](const State& from, cInt L, cInt len) {
+    State s = from;
+    const cInt cut = rint(rng, 0, len);
+    for (P& p : s) {
       const Orient& ori = orients_[p.o];
-      const cInt mid = p.x + (ori.box.minx + ori.box.maxx) / 2;
-      if (mid > cut) p.x -= dl;
-      const auto [x0, x1] = xr(p.o, len);
-      p.x = std::clamp(p.x, x0, x1);
+      if (p.x + (ori.box.minx + ori.box.maxx) / 2 > cut) p.x -= L - len;
+      clamp_in(p, len);
     }
-    bool ok = separate(s, len);
-    // Failed: disrupt the best infeasible state (two parts of similar area swap places) and
-    // separate again, a few times, before the slice gets thinner.
-    for (int retry = 0; !ok && retry < kRetries && used < budget && Clock::now() < deadline; ++retry) {
-      for (int t = 0; t < 20; ++t) {
-        const std::size_t a = rng() % n, b = rng() % n;
-        if (a == b || item_type_[a] == item_type_[b]) continue;
-        const double ra = item_area_[a] / item_area_[b];
-        if (ra < 0.7 || ra > 1.0 / 0.7) continue;
-        const P pa = s[a], pb = s[b];
-        auto centre = [&](const P& p, cInt& cx, cInt& cy) {
-          const Orient& q = orients_[p.o];
-          cx = p.x + (q.box.minx + q.box.maxx) / 2;
-          cy = p.y + (q.box.miny + q.box.maxy) / 2;
-        };
-        cInt ax, ay, bx, by;
-        centre(pa, ax, ay);
-        centre(pb, bx, by);
-        auto put = [&](std::size_t i, cInt cx, cInt cy) {
-          P& p = s[i];
-          const Orient& q = orients_[p.o];
-          p.x = cx - (q.box.minx + q.box.maxx) / 2;
-          p.y = cy - (q.box.miny + q.box.maxy) / 2;
-          const auto [x0, x1] = xr(p.o, len);
-          const auto [y0, y1] = yr(p.o);
-          p.x = std::clamp(p.x, x0, x1);
-          p.y = std::clamp(p.y, y0, y1);
-        };
-        put(a, bx, by);
-        put(b, ax, ay);
+    return s;
+  };
+  // Is the point (px, py) inside part i of s (its nesting shape)?
+  auto covers = [&](const State& s, std::size_t i, cInt px, cInt py) {
+    const Orient& ori = orients_[s[i].o];
+    const cInt x = px - s[i].x, y = py - s[i].y;
+    if (x < ori.box.minx || x > ori.box.maxx || y < ori.box.miny || y > ori.box.maxy) return false;
+    for (const Path& piece : ori.pieces) {
+      bool in = true;
+      for (std::size_t k = 0, l = piece.size() - 1; k < piece.size() && in; l = k++) {
+        const double ex = double(piece[k].X - piece[l].X), ey = double(piece[k].Y - piece[l].Y);
+        const double cr = ex * double(y - piece[l].Y) - ey * double(x - piece[l].X);
+        in = cr >= 0;  // pieces are counter-clockwise
+      }
+      if (in) return true;
+    }
+    return false;
+  };
+  // Large parts: the biggest ones that make up kLargeShare of the total area.
+  std::vector<std::size_t> large;
+  {
+    std::vector<std::size_t> by_area(n);
+    std::iota(by_area.begin(), by_area.end(), std::size_t(0));
+    std::stable_sort(by_area.begin(), by_area.end(),
+                     [&](std::size_t a, std::size_t b) { return item_area_[a] > item_area_[b]; });
+    double sum = 0, all = 0;
+    for (std::size_t i = 0; i < n; ++i) all += item_area_[i];
+    double cutoff = 0;
+    for (std::size_t i : by_area) {
+      sum += item_area_[i];
+      if (sum > kLargeShare * all) {
+        cutoff = item_area_[i];
         break;
       }
-      ok = separate(s, len);
     }
-    if (ok) {
-      cur = s;
-      L = right(cur);
-      if (L < best_L) best_L = L, best_state = cur;
-    } else {
-      ratio = std::max(ratio * 0.7, kShrinkMin);
+    for (std::size_t i = 0; i < n; ++i)
+      if (item_area_[i] >= cutoff) large.push_back(i);
+  }
+  // Two large parts of different shapes trade places; the parts whose reference point lies on one
+  // of them move along with it.
+  auto disrupt = [&](State& s, cInt len) {
+    if (n < 2 || large.empty()) return;
+    const std::size_t a = large[rng() % large.size()];
+    std::vector<std::size_t> other;
+    for (std::size_t b : large)
+      if (std::abs(item_area_[b] - item_area_[a]) > 0.01 * item_area_[a] &&
+          std::abs(diam[b] - diam[a]) > 0.01 * diam[a])
+        other.push_back(b);
+    if (other.empty())
+      for (std::size_t b = 0; b < n; ++b)
+        if (b != a) other.push_back(b);
+    const std::size_t b = other[rng() % other.size()];
+    std::vector<std::size_t> on_a, on_b;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (k == a || k == b) continue;
+      if (covers(s, a, s[k].x, s[k].y)) on_a.push_back(k);
+      else if (covers(s, b, s[k].x, s[k].y)) on_b.push_back(k);
+    }
+    const cInt dx = s[b].x - s[a].x, dy = s[b].y - s[a].y;
+    std::swap(s[a].x, s[b].x);
+    std::swap(s[a].y, s[b].y);
+    for (std::size_t k : on_a) s[k].x += dx, s[k].y += dy;
+    for (std::size_t k : on_b) s[k].x -= dx, s[k].y -= dy;
+    for (P& p : s) clamp_in(p, len);
+  };
+
+  cInt L = right(cur);
+  State best_state = cur;
+  cInt best_L = L;
+  const long explore_budget = long(double(budget) * kExploreShare);
+  const Clock::time_point explore_until = t_start + std::chrono::duration_cast<Clock::duration>((deadline - t_start) * kExploreShare);
+  // Exploration.
+  {
+    struct Failed {
+      State s;
+      double loss;
+    };
+    std::vector<Failed> pool;
+    cInt len = cInt(double(L) * (1 - kExploreStep));
+    Work m;
+    State& s = m.s;
+    s = shrink(cur, L, len);
+    reset_weights();
+    while (!out_of_budget(explore_budget, explore_until)) {
+      const bool ok = separate(m, len, kExploreNoImprove, kExploreStrikes, explore_budget, explore_until);
+      if (ok) {
+        cur = s;
+        L = right(cur);
+        best_state = cur, best_L = L;
+        pool.clear();
+        len = cInt(double(L) * (1 - kExploreStep));
+        s = shrink(cur, L, len);
+        reset_weights();
+        continue;
+      }
+      recompute_all(m);
+      const double l = total(m);
+      auto at = std::find_if(pool.begin(), pool.end(), [&](const Failed& f) { return l < f.loss; });
+      pool.insert(at, {s, l});
+      if (pool.size() > kPool) pool.pop_back();
+      std::normal_distribution<double> spread(0.0, kPoolSpread);
+      const double u = std::min(0.999, std::abs(spread(rng)));
+      s = pool[std::size_t(u * double(pool.size()))].s;
+      disrupt(s, len);
+    }
+  }
+  // Compression.
+  {
+    const auto t0 = Clock::now();
+    const long used0 = used;
+    while (!out_of_budget(budget, deadline)) {
+      const double tf = std::chrono::duration<double>(Clock::now() - t0).count() /
+                        std::max(1e-9, std::chrono::duration<double>(deadline - t0).count());
+      const double ef = double(used - used0) / std::max(1.0, double(budget - used0));
+      const double r = kCompressFrom + (kCompressTo - kCompressFrom) * std::clamp(std::max(tf, ef), 0.0, 1.0);
+      const cInt len = cInt(double(best_L) * (1 - r));
+      if (len >= best_L) break;
+      Work m;
+      m.s = shrink(best_state, best_L, len);
+      reset_weights();
+      if (separate(m, len, kCompressNoImprove, kCompressStrikes, budget, deadline)) {
+        best_state = m.s;
+        best_L = right(m.s);
+      }
     }
   }
   // Exact check before handing it out.
-  recompute_all(best_state);
-  if (total() != 0) return start;
+  Work check;
+  check.s = best_state;
+  recompute_all(check);
+  if (total(check) != 0) return start;
   for (std::size_t i = 0; i < n; ++i) {
     const P& p = best_state[i];
     const auto [x0, x1] = xr(p.o, best_L);
@@ -1210,26 +1485,11 @@ Layout Nester::run(long& evaluations) {
     std::fill(history.begin(), history.end(), current.score);
   }
   if (om && evaluations < max_eval && Clock::now() < deadline) {
-    // Two chains with their own seeds and budgets (the same whatever the thread count).
-    constexpr int kChains = 2;
-    const long per = std::max(1L, (max_eval - evaluations) / kChains);
-    std::vector<Layout> res(kChains);
-    std::vector<long> used(kChains, 0);
-    auto chain = [&](int c, Clock::time_point until) {
-      res[c] = compress(best, per, until, mix(mix(options_.seed + 7) ^ mix(std::uint64_t(c))), used[c]);
-    };
-    if (threads >= kChains) {
-      parallel(kChains, [&](int c) { chain(c, deadline); });
-    } else {
-      for (int c = 0; c < kChains; ++c) {
-        const auto now = Clock::now();
-        chain(c, c + 1 == kChains ? deadline : now + (deadline - now) / (kChains - c));
-      }
-    }
-    for (int c = 0; c < kChains; ++c) {
-      evaluations += used[c];
-      if (res[c].valid && res[c].score.b < best.score.b) best = res[c];
-    }
+    long used = 0;
+    const Layout res = compress(best, max_eval - evaluations, deadline, mix(mix(options_.seed + 7)),
+                                kWorkers, threads, used);
+    evaluations += used;
+    if (res.valid && res.score.b < best.score.b) best = res;
   }
   return best;
 }

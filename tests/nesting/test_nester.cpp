@@ -2,7 +2,8 @@
 /// crdbrd's nester (layout/nest.hpp) judged by the independent check (nesting_check.hpp): strip
 /// packing on the 7 ESICUP instances with a small budget, sheet nesting of planner tile sets
 /// (bunny00 and elephant at grid 4, planned here), parts in holes, and an item too large for the
-/// sheet. The tests assert validity only (no density or time targets): they print the figures.
+/// sheet. The tests assert validity (no density or time targets: they print the figures), plus one
+/// density floor that only a working overlap minimisation reaches, and its determinism.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -49,6 +50,38 @@ TEST_P(EsicupStrip, NestStripPassesTheCheck) {
 INSTANTIATE_TEST_SUITE_P(Instances, EsicupStrip,
                          ::testing::Values("albano", "dagli", "jakobs1", "marques", "shirts", "swim",
                                            "trousers"));
+
+// The overlap minimisation gets most of a strip budget: with 20,000 evaluations (about 2 s) it
+// takes marques and jakobs1 from the low 80s of the bottom-left layouts to above 87 %, its layout
+// passes the check, and it is the same on one thread and on two (its separation workers have their
+// own seeds and the best of a pass is kept, whatever runs them).
+TEST(EsicupStripOverlapMinimisation, DenserCheckedAndTheSameOnOneOrTwoThreads) {
+  for (const char* name : {"marques", "jakobs1"}) {
+    const EsicupInstance inst = read_esicup(std::string(CRDBRD_ESICUP_DIR) + "/" + name + ".json");
+    const std::vector<layout::NestItem> items = esicup_nest_items(inst);
+    layout::NestOptions o;
+    o.time_limit_s = 600;  // the evaluations end it, not the clock
+    o.max_evaluations = 20000;
+    o.threads = 2;
+    const layout::StripNestResult two = layout::nest_strip(items, inst.strip_height, o);
+    o.threads = 1;
+    const layout::StripNestResult one = layout::nest_strip(items, inst.strip_height, o);
+    const CheckReport report = check_strip(items, two, inst.strip_height, o, 1e-3);
+    EXPECT_TRUE(report.ok()) << name << ": " << describe(report);
+    const double density = inst.part_area() / (two.length_mm * inst.strip_height);
+    EXPECT_GT(density, 0.87) << name;
+    EXPECT_EQ(one.length_mm, two.length_mm) << name;
+    EXPECT_EQ(one.evaluations, two.evaluations) << name;
+    ASSERT_EQ(one.placements.size(), two.placements.size());
+    for (std::size_t i = 0; i < one.placements.size(); ++i) {
+      EXPECT_EQ(one.placements[i].item, two.placements[i].item);
+      EXPECT_EQ(one.placements[i].placement.rotation_deg, two.placements[i].placement.rotation_deg);
+      EXPECT_EQ(one.placements[i].placement.translation_mm, two.placements[i].placement.translation_mm);
+    }
+    std::printf("%-9s overlap minimisation: density %.2f %%, %ld evaluations\n", name, 100 * density,
+                two.evaluations);
+  }
+}
 
 /// A planner design at grid 4, 200 mm, 3 mm board, or nothing without the test data.
 std::optional<Design> design_of(const char* mesh_file) {
