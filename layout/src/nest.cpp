@@ -219,7 +219,7 @@ class Nester {
   void prepare(double width_mm, double height_mm);
   const Nfp& nfp(int fixed, int moving);
   bool best_position(int o, const std::vector<const Placed*>& on_sheet, cInt xmax, IntPoint& pos,
-                     cInt* lower);
+                     cInt& lower);
   bool decode(Layout& out, const Layout* base, std::size_t from, const Clock::time_point* deadline,
               const Score* reject_above = nullptr);
   bool fits_length(const Orient& o, cInt xmax) const {
@@ -474,11 +474,10 @@ const Nfp& Nester::nfp(int fixed, int moving) {
 }
 
 // The bottom-left-most feasible reference position of orient o among the parts on a sheet.
-// The bottom-left-most feasible reference position of orient o among the parts on a sheet.
-// `lower` (may be null): no feasible position lies left of it (the feasible set only shrinks as
-// parts are added, so a decode passes back what it learnt); updated on return.
+// `lower`: no feasible position lies left of it (the feasible set only shrinks as parts are
+// added, so a decode passes back what it learnt); updated on return.
 bool Nester::best_position(int o, const std::vector<const Placed*>& on_sheet, cInt xmax,
-                           IntPoint& pos, cInt* lower) {
+                           IntPoint& pos, cInt& lower) {
   const Orient& ori = orients_[o];
   if (!fits_empty(ori) || !fits_length(ori, xmax)) return false;
   // True inner-fit rectangle [x0, x1] x [y0, y1] (may be empty by rounding: x1 = x0 - 1).
@@ -504,7 +503,7 @@ bool Nester::best_position(int o, const std::vector<const Placed*>& on_sheet, cI
   // Scan windows of x from the left: the first window with a feasible point holds the answer.
   // Each difference only takes the NFPs that reach into its window (far cheaper on long strips).
   const cInt step = std::max<cInt>(2 * (ori.box.maxx - ori.box.minx), 64 * kEps);
-  cInt a = lower ? std::clamp(*lower, x0, x1) : x0;
+  cInt a = std::clamp(lower, x0, x1);
   bool found = false;
   Paths clip, feasible;
   for (;;) {
@@ -535,7 +534,7 @@ bool Nester::best_position(int o, const std::vector<const Placed*>& on_sheet, cI
     if (found || b >= x1) break;
     a = b;
   }
-  if (lower) *lower = found ? pos.X - kEps : x1;
+  lower = found ? pos.X - kEps : x1;
   if (!found) return false;
   pos.X = std::clamp(pos.X, x0, x1);
   pos.Y = std::clamp(pos.Y, y0, y1);
@@ -603,7 +602,7 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
         if (lower.size() <= s) lower.resize(s + 1, std::vector<cInt>(orients_.size(), -(cInt(1) << 60)));
         for (int o : choices) {
           IntPoint pos;
-          if (!best_position(o, on, bound, pos, &lower[s][std::size_t(o)])) continue;
+          if (!best_position(o, on, bound, pos, lower[s][std::size_t(o)])) continue;
           const std::pair<cInt, cInt> key{pos.X + orients_[o].box.minx, pos.Y + orients_[o].box.miny};
           if (!found || key < best_key) {
             best_key = key;
@@ -1118,9 +1117,9 @@ Layout Nester::compress(const Layout& start, long budget, Clock::time_point dead
   struct Stop {
     std::barrier<>& gate;
     bool& stop;
-    bool helpers;
+    bool any;  // are there helpers to release?
     ~Stop() {
-      if (!helpers) return;
+      if (!any) return;
       stop = true;
       gate.arrive_and_wait();
     }
@@ -1203,7 +1202,7 @@ Layout Nester::compress(const Layout& start, long budget, Clock::time_point dead
   auto covers = [&](const State& s, std::size_t i, cInt px, cInt py) {
     const Orient& ori = orients_[s[i].o];
     const cInt x = px - s[i].x, y = py - s[i].y;
-    if (x < ori.box.minx || x > ori.box.maxx || y < ori.box.miny || y > ori.box.maxy) return false;
+    if (x < ori.nbox.minx || x > ori.nbox.maxx || y < ori.nbox.miny || y > ori.nbox.maxy) return false;
     for (const Path& piece : ori.pieces) {
       bool in = true;
       for (std::size_t k = 0, l = piece.size() - 1; k < piece.size() && in; l = k++) {
