@@ -14,7 +14,7 @@
 ///
 /// Usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]... [--sheet WxH]
 ///                             [--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM]
-///                             [--design FILE]... [--seed N] [--evaluations N]
+///                             [--design FILE]... [--seed N] [--evaluations N] [--svg DIR]
 ///   --time S     nester budget per instance / tile set, seconds (default 60)
 ///   --threads N  nester threads (default 2)
 ///   --only NAME  run only these ESICUP instances
@@ -24,6 +24,7 @@
 ///   --simplify MM  nest the pieces' outlines simplified by MM (Douglas-Peucker; default 0: as
 ///                planned)
 ///   --libnest2d-only  skip crdbrd's nester (baseline figures only)
+///   --svg DIR    write each strip layout to DIR/NAME-seedN.svg (true scale, mm)
 ///   --design F   design files (crdbrd plan's JSON) for the sheet part; default: the meshes
 ///                bunny00, elephant, armadillo, camel, cow planned here at grid 8, 200 mm, 3 mm
 #define CRDBRD_LIBNEST2D_NO_MAIN
@@ -34,8 +35,10 @@
 #include <map>
 #include <optional>
 #include <regex>
+#include <sstream>
 
 #include "crdbrd/layout/nest.hpp"
+#include "crdbrd/planner/atomic_file.hpp"
 #include "crdbrd/planner/design.hpp"
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/mesh.hpp"
@@ -50,6 +53,7 @@ bool g_skip_crdbrd = false;  ///< --libnest2d-only
 unsigned g_seed = 1;         ///< --seed: the nester's seed
 long g_evaluations = 1'000'000'000;  ///< --evaluations: the nester's evaluation budget
 double g_simplify_mm = 0;    ///< --simplify: Douglas-Peucker tolerance for the pieces' outlines
+std::string g_svg_dir;       ///< --svg: write each strip layout there as NAME-seedN.svg
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -65,6 +69,34 @@ std::map<std::string, std::string> published_best(const std::filesystem::path& d
   while (std::getline(in, line))
     if (std::regex_search(line, m, row)) out[m[1]] = m[2].str() + " %";
   return out;
+}
+
+/// The strip layout at true scale (mm; y up in the nester, down in SVG): the strip's frame and
+/// every placed part, outer ring and holes, each its own fill.
+std::string strip_svg(const std::vector<layout::NestItem>& items, const layout::StripNestResult& r,
+                      double height_mm) {
+  std::ostringstream o;
+  const double line = height_mm / 500;  // stroke width, mm
+  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << r.length_mm << "mm\" height=\""
+    << height_mm << "mm\" viewBox=\"0 0 " << r.length_mm << ' ' << height_mm << "\">\n"
+    << "<rect width=\"" << r.length_mm << "\" height=\"" << height_mm
+    << "\" fill=\"none\" stroke=\"black\" stroke-width=\"" << 2 * line << "\"/>\n";
+  auto ring = [&](const Ring& rg) {
+    o << 'M';
+    for (const Vec2& v : rg) o << ' ' << v.x << ',' << height_mm - v.y;
+    o << " Z ";
+  };
+  for (const layout::NestPlacement& pl : r.placements) {
+    const PolygonWithHoles shape = layout::placed(items[std::size_t(pl.item)].shape, pl.placement);
+    const int hue = (pl.item * 137) % 360;  // golden-angle steps: neighbours in the list differ
+    o << "<path fill-rule=\"evenodd\" fill=\"hsl(" << hue << ",55%,70%)\" stroke=\"black\" "
+      << "stroke-width=\"" << line << "\" d=\"";
+    ring(shape.outer);
+    for (const Ring& h : shape.holes) ring(h);
+    o << "\"/>\n";
+  }
+  o << "</svg>\n";
+  return o.str();
 }
 
 std::string check_word(const nesting::CheckReport& r) {
@@ -95,6 +127,9 @@ void strip_part(const std::filesystem::path& dir, const std::vector<std::string>
     if (!g_skip_crdbrd) try {
       const layout::StripNestResult r = layout::nest_strip(items, inst.strip_height, o);
       t = seconds_since(t0);
+      if (!g_svg_dir.empty())
+        write_file_atomically(g_svg_dir + "/" + inst.name + "-seed" + std::to_string(g_seed) + ".svg",
+                              strip_svg(items, r, inst.strip_height));
       const nesting::CheckReport rep = nesting::check_strip(items, r, inst.strip_height, o);
       char buf[64];
       std::snprintf(buf, sizeof buf, "%.2f %%", 100 * inst.part_area() / (r.length_mm * inst.strip_height));
@@ -221,6 +256,7 @@ int main(int argc, char** argv) {
     else if (a == "--no-sheets") sheets = false;
     else if (a == "--libnest2d-only") g_skip_crdbrd = true;
     else if (a == "--simplify") g_simplify_mm = std::stod(next());
+    else if (a == "--svg") g_svg_dir = next();
     else if (a == "--sheet") {
       const std::string v = next();
       const auto x = v.find('x');
@@ -230,7 +266,7 @@ int main(int argc, char** argv) {
     else {
       std::fprintf(stderr,
                    "usage: crdbrd_bench_nesting [--time S] [--threads N] [--esicup DIR] [--only NAME]... "
-                   "[--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM] [--sheet WxH] [--design FILE]... [--seed N] [--evaluations N]\n");
+                   "[--no-strip] [--no-sheets] [--libnest2d-only] [--simplify MM] [--sheet WxH] [--design FILE]... [--seed N] [--evaluations N] [--svg DIR]\n");
       return 2;
     }
   }
