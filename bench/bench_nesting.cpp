@@ -24,7 +24,7 @@
 ///   --simplify MM  nest the pieces' outlines simplified by MM (Douglas-Peucker; default 0: as
 ///                planned)
 ///   --libnest2d-only  skip crdbrd's nester (baseline figures only)
-///   --svg DIR    write each strip layout to DIR/NAME-seedN.svg (true scale, mm)
+///   --svg DIR    write each strip layout to DIR/NAME-seedN.svg (the cut files' sheet SVG, true scale)
 ///   --design F   design files (crdbrd plan's JSON) for the sheet part; default: the meshes
 ///                bunny00, elephant, armadillo, camel, cow planned here at grid 8, 200 mm, 3 mm
 #define CRDBRD_LIBNEST2D_NO_MAIN
@@ -35,9 +35,9 @@
 #include <map>
 #include <optional>
 #include <regex>
-#include <sstream>
 
 #include "crdbrd/layout/nest.hpp"
+#include "crdbrd/layout/render.hpp"
 #include "crdbrd/planner/atomic_file.hpp"
 #include "crdbrd/planner/design.hpp"
 #include "crdbrd/planner/error.hpp"
@@ -71,32 +71,21 @@ std::map<std::string, std::string> published_best(const std::filesystem::path& d
   return out;
 }
 
-/// The strip layout at true scale (mm; y up in the nester, down in SVG): the strip's frame and
-/// every placed part, outer ring and holes, each its own fill.
+/// The strip layout as the job's sheet SVG (layout::sheet_svg: true scale, y up): one sheet of
+/// the strip's length, outer rings as cut-outer, holes as cut-inner.
 std::string strip_svg(const std::vector<layout::NestItem>& items, const layout::StripNestResult& r,
-                      double height_mm) {
-  std::ostringstream o;
-  const double line = height_mm / 500;  // stroke width, mm
-  o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << r.length_mm << "mm\" height=\""
-    << height_mm << "mm\" viewBox=\"0 0 " << r.length_mm << ' ' << height_mm << "\">\n"
-    << "<rect width=\"" << r.length_mm << "\" height=\"" << height_mm
-    << "\" fill=\"none\" stroke=\"black\" stroke-width=\"" << 2 * line << "\"/>\n";
-  auto ring = [&](const Ring& rg) {
-    o << 'M';
-    for (const Vec2& v : rg) o << ' ' << v.x << ',' << height_mm - v.y;
-    o << " Z ";
-  };
+                      const std::string& name, double height_mm) {
+  layout::Layout view;
+  view.design_name = name;
+  layout::Sheet& sheet = view.sheets.emplace_back();
+  sheet.width_mm = r.length_mm;
+  sheet.height_mm = height_mm;
   for (const layout::NestPlacement& pl : r.placements) {
     const PolygonWithHoles shape = layout::placed(items[std::size_t(pl.item)].shape, pl.placement);
-    const int hue = (pl.item * 137) % 360;  // golden-angle steps: neighbours in the list differ
-    o << "<path fill-rule=\"evenodd\" fill=\"hsl(" << hue << ",55%,70%)\" stroke=\"black\" "
-      << "stroke-width=\"" << line << "\" d=\"";
-    ring(shape.outer);
-    for (const Ring& h : shape.holes) ring(h);
-    o << "\"/>\n";
+    sheet.paths.push_back({layout::Operation::cut_outer, pl.item, {shape.outer, true}});
+    for (const Ring& h : shape.holes) sheet.paths.push_back({layout::Operation::cut_inner, pl.item, {h, true}});
   }
-  o << "</svg>\n";
-  return o.str();
+  return layout::sheet_svg(view, 0);
 }
 
 std::string check_word(const nesting::CheckReport& r) {
@@ -129,7 +118,7 @@ void strip_part(const std::filesystem::path& dir, const std::vector<std::string>
       t = seconds_since(t0);
       if (!g_svg_dir.empty())
         write_file_atomically(g_svg_dir + "/" + inst.name + "-seed" + std::to_string(g_seed) + ".svg",
-                              strip_svg(items, r, inst.strip_height));
+                              strip_svg(items, r, inst.name, inst.strip_height));
       const nesting::CheckReport rep = nesting::check_strip(items, r, inst.strip_height, o);
       char buf[64];
       std::snprintf(buf, sizeof buf, "%.2f %%", 100 * inst.part_area() / (r.length_mm * inst.strip_height));
