@@ -2,44 +2,20 @@
 #include "crdbrd/station/station.hpp"
 
 #include <fcntl.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cctype>
-#include <chrono>
-#include <cmath>
-#include <condition_variable>
-#include <filesystem>
-#include <fstream>
-#include <iostream>
-#include <mutex>
 #include <random>
-#include <regex>
-#include <set>
-#include <sstream>
-#include <thread>
 
-#include "crdbrd/device/cut_job.hpp"
-#include "crdbrd/device/job_program.hpp"
-#include "crdbrd/device/profile.hpp"
 #include "crdbrd/device/transport.hpp"
-#include "crdbrd/layout/job.hpp"
-#include "crdbrd/layout/layout.hpp"
-#include "crdbrd/layout/sheet.hpp"
-#include "crdbrd/planner/atomic_file.hpp"
-#include "crdbrd/planner/design.hpp"
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/mesh.hpp"
-#include "crdbrd/planner/planner.hpp"
-#include "crdbrd/planner/sampling.hpp"
+#include "job_options.hpp"
+#include "job_upload.hpp"
+#include "station_impl.hpp"
 
 namespace crdbrd::station {
-
-namespace fs = std::filesystem;
-using nlohmann::json;
-using Clock = std::chrono::steady_clock;
 
 const char* machine_state_name(MachineState state) {
   switch (state) {
@@ -50,16 +26,6 @@ const char* machine_state_name(MachineState state) {
     case MachineState::alarm: return "alarm";
   }
   return "?";
-}
-
-const std::vector<JobOptionName>& job_option_names() {
-  static const std::vector<JobOptionName> names = {
-      {"size"},         {"scale"},          {"grid"},      {"planes"},          {"thickness"}, {"clearance"},
-      {"min-connection"}, {"gather"},       {"beam"},      {"clip"},            {"no-refill", true},
-      {"sheet"},        {"margin"},         {"spacing"},   {"rotations"},       {"grain-lock", true},
-      {"no-holes", true}, {"kerf"},         {"flare"},     {"no-labels", true}, {"label-height"},
-      {"fit-test", true}, {"nest-time"},    {"seed"}};
-  return names;
 }
 
 std::string sanitize_name(const std::string& name) {
@@ -74,148 +40,6 @@ std::string sanitize_name(const std::string& name) {
   while (!out.empty() && out[0] == '.') out.erase(0, 1);
   if (out.size() > 100) out = out.substr(out.size() - 100);
   return out.empty() ? "upload" : out;
-}
-
-std::string load_or_create_token(const std::string& data_dir) {
-  fs::create_directories(data_dir);
-  const fs::path path = fs::path(data_dir) / "token";
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
-  if (fd >= 0) {
-    std::random_device rd;
-    static const char* hex = "0123456789abcdef";
-    std::string token;
-    for (int i = 0; i < 32; ++i) {
-      const unsigned v = rd() & 0xff;
-      token += hex[v >> 4];
-      token += hex[v & 15];
-    }
-    const std::string line = token + "\n";
-    const bool ok = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size()) && ::fsync(fd) == 0;
-    ::close(fd);
-    if (!ok) throw Error(ExitCode::write_failed, path.string() + ": cannot write the station's token");
-    return token;
-  }
-  ::chmod(path.c_str(), 0600);  // whoever made it, it stays private
-  std::ifstream in(path);
-  std::string token;
-  if (!in || !(in >> token) || token.size() < 16)
-    throw Error(ExitCode::file_unreadable,
-                path.string() + ": cannot read the station's token (delete the file to make a new one)");
-  return token;
-}
-
-namespace {
-
-// ---- job options: the CLI's long option names, as text ----
-
-bool truthy(const std::string& key, const std::string& v) {
-  if (v.empty() || v == "1" || v == "true" || v == "yes" || v == "on") return true;
-  if (v == "0" || v == "false" || v == "no" || v == "off") return false;
-  throw Error(ExitCode::usage, "option " + key + ": must be true or false, got " + v);
-}
-
-double number(const std::string& key, const std::string& v, double min, bool min_exclusive) {
-  double x = NAN;
-  std::size_t used = 0;
-  try {
-    x = std::stod(v, &used);
-  } catch (...) {
-    used = 0;
-  }
-  if (used != v.size() || !std::isfinite(x) || x < min || (min_exclusive && x == min))
-    throw Error(ExitCode::usage, "option " + key + ": must be a number " + (min_exclusive ? "above " : "of at least ") +
-                                     std::to_string(static_cast<int>(min)) + ", got " + v);
-  return x;
-}
-
-struct JobSettings {
-  MeshLoadOptions mesh;
-  PlanOptions plan;
-  layout::LayoutOptions layout;
-};
-
-const std::set<std::string>& known_options() {
-  static const std::set<std::string> k = [] {
-    std::set<std::string> out;
-    for (const auto& o : job_option_names()) out.insert(o.name);
-    return out;
-  }();
-  return k;
-}
-
-/// The options as the libraries take them; Error(usage) naming the option when one is wrong.
-JobSettings settings_of(const std::map<std::string, std::string>& o) {
-  JobSettings s;
-  s.mesh.size_mm = 200;
-  auto get = [&](const char* k) -> const std::string* {
-    const auto it = o.find(k);
-    return it == o.end() ? nullptr : &it->second;
-  };
-  for (const auto& [k, v] : o)
-    if (!known_options().count(k)) {
-      std::string list;
-      for (const auto& n : known_options()) list += (list.empty() ? "" : ", ") + n;
-      throw Error(ExitCode::usage, "unknown option " + k + " (known: name, machine, " + list + ")");
-    }
-  if (auto v = get("size")) s.mesh.size_mm = number("size", *v, 0, true);
-  if (auto v = get("scale")) {
-    if (get("size")) throw Error(ExitCode::usage, "give size or scale, not both");
-    s.mesh.scale = number("scale", *v, 0, true);
-    s.mesh.size_mm = 0;
-  }
-  PlanOptions& p = s.plan;
-  if (auto v = get("planes")) {
-    if (get("grid")) throw Error(ExitCode::usage, "give grid or planes, not both");
-    const PlaneSpec spec = parse_plane_spec(*v);
-    p.grid = spec.grid;
-    p.quality_planes = spec.quality;
-  }
-  if (auto v = get("grid")) p.grid = parse_grid_spec(*v);
-  if (auto v = get("thickness")) p.thickness_mm = number("thickness", *v, 0, true);
-  if (auto v = get("clearance")) p.clearance_mm = number("clearance", *v, -1e9, false);
-  if (auto v = get("min-connection")) p.min_connection_mm = number("min-connection", *v, 0, false);
-  if (auto v = get("gather")) p.gather_mm = number("gather", *v, 0, false);
-  if (auto v = get("beam")) {
-    const double b = number("beam", *v, 1, false);
-    if (b > 64 || b != std::floor(b)) throw Error(ExitCode::usage, "option beam: must be a whole number 1 to 64, got " + *v);
-    p.beam = static_cast<int>(b);
-  }
-  if (auto v = get("clip")) {
-    if (*v != "exact" && *v != "half-space")
-      throw Error(ExitCode::usage, "option clip: must be exact or half-space, got " + *v);
-    p.clip = *v == "exact" ? ClipMode::exact : ClipMode::half_space;
-  }
-  if (auto v = get("no-refill")) p.refill = !truthy("no-refill", *v);
-
-  layout::LayoutOptions& l = s.layout;
-  if (auto v = get("sheet")) l.sheet = layout::parse_sheet_size(*v);
-  if (auto v = get("margin")) l.margin_mm = number("margin", *v, 0, false);
-  if (auto v = get("spacing")) l.spacing_mm = number("spacing", *v, 0, false);
-  const bool grain = get("grain-lock") && truthy("grain-lock", *get("grain-lock"));
-  l.rotations_deg = layout::parse_rotations(get("rotations") ? *get("rotations") : "4", grain);
-  if (auto v = get("no-holes")) l.nest_in_holes = !truthy("no-holes", *v);
-  if (auto v = get("kerf")) l.tile.kerf_mm = number("kerf", *v, 0, false);
-  if (auto v = get("flare")) l.tile.flare_mm = number("flare", *v, 0, false);
-  if (auto v = get("no-labels")) l.tile.labels = !truthy("no-labels", *v);
-  if (auto v = get("label-height")) {
-    l.tile.label_height_mm = number("label-height", *v, 0, true);
-    l.tile.min_label_height_mm = std::min(l.tile.min_label_height_mm, l.tile.label_height_mm);
-  }
-  if (auto v = get("fit-test")) l.fit_test = truthy("fit-test", *v);
-  if (auto v = get("nest-time")) l.time_limit_s = number("nest-time", *v, 0, true);
-  if (auto v = get("seed")) {
-    const double x = number("seed", *v, 0, false);
-    if (x != std::floor(x) || x > 4e9) throw Error(ExitCode::usage, "option seed: must be a whole number, got " + *v);
-    l.seed = static_cast<unsigned>(x);
-  }
-  return s;
-}
-
-std::map<std::string, std::string> options_of(const std::string& options_json) {
-  std::map<std::string, std::string> out;
-  const json j = json::parse(options_json);
-  for (const auto& [k, v] : j.items()) out[k] = v.get<std::string>();
-  return out;
 }
 
 const std::regex& served_file() {
@@ -236,424 +60,46 @@ std::string replace_all(std::string s, const std::string& what, const std::strin
   return s;
 }
 
-}  // namespace
-
-/// A finished job's upload ({"layout": ..., "design": ...}), read and checked. Throws
-/// crdbrd::Error (bad_format / bad_design) naming `name` and what is wrong.
-struct JobUpload {
-  layout::Layout layout;
-  Design design;
-  std::string layout_json;  ///< the layout.json as sent (placements included, which Layout does not keep)
-};
-JobUpload read_job_upload(const std::string& path, const std::string& name) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream text;
-  text << in.rdbuf();
-  json j;
-  try {
-    j = json::parse(text.str());
-  } catch (const std::exception&) {
-    throw Error(ExitCode::bad_format, name + ": a finished job is JSON: {\"layout\": layout.json, \"design\": design.json}");
+void Station::Impl::publish(const std::string& kind, json data) {
+  const StationEvent e{kind, std::move(data)};
+  std::lock_guard lock(subscribers_mutex);
+  for (const auto& [id, f] : subscribers) {
+    try {
+      f(e);
+    } catch (...) {
+    }
   }
-  if (!j.is_object() || !j.contains("layout") || !j.contains("design"))
-    throw Error(ExitCode::bad_format, name + ": a finished job needs both \"layout\" (layout.json) and \"design\" (design.json)");
-  JobUpload up;
-  up.layout_json = j["layout"].dump(1);
-  up.layout = layout::layout_from_json(up.layout_json, name + " (layout)");
-  up.design = design_from_json(j["design"].dump(), name + " (design)");
-  return up;
 }
 
-/// How often an offline machine is tried again.
-constexpr std::chrono::seconds kReconnectInterval{3};
+void Station::Impl::publish_job(std::int64_t id) {
+  if (auto j = store->job(id)) publish("job", self->to_json(*j));
+}
 
-struct Machine {
-  MachineConfig config;
-  std::string profile;
-  MachineStatus status;  // guarded by Impl::mutex
-  device::StreamControl control;
-  std::int64_t pending = 0;
-  bool resume = false;
-  std::condition_variable wake;
-  std::thread thread;
-};
+bool Station::Impl::publish_job(const std::optional<Job>& j) {
+  if (j) publish("job", self->to_json(*j));
+  return j.has_value();
+}
 
-struct Station::Impl {
-  Station* self = nullptr;
-  Config config;
-  fs::path data_dir;
-  std::unique_ptr<Store> store;
-
-  mutable std::mutex mutex;  // machines' status and pending work
-  std::atomic<bool> stopping{false};
-  bool shut = false;
-  std::condition_variable work;
-  std::uint64_t work_generation = 0;
-  std::vector<std::thread> workers;
-  std::vector<std::unique_ptr<Machine>> machines;
-
-  std::mutex subscribers_mutex;
-  std::map<int, std::function<void(const StationEvent&)>> subscribers;
-  int next_subscriber = 1;
-
-  void publish(const std::string& kind, json data) {
-    const StationEvent e{kind, std::move(data)};
-    std::lock_guard lock(subscribers_mutex);
-    for (const auto& [id, f] : subscribers) {
-      try {
-        f(e);
-      } catch (...) {
-      }
-    }
+void Station::Impl::publish_machine(const Machine& m) {
+  MachineStatus s;
+  {
+    std::lock_guard lock(mutex);
+    s = m.status;
   }
-  void publish_job(std::int64_t id) {
-    if (auto j = store->job(id)) publish("job", self->to_json(*j));
-  }
-  /// Publishes the job as a transition wrote it (so no state is skipped when the next one
-  /// follows quickly); false when the transition did not happen.
-  bool publish_job(const std::optional<Job>& j) {
-    if (j) publish("job", self->to_json(*j));
-    return j.has_value();
-  }
-  void publish_machine(const Machine& m) {
-    MachineStatus s;
-    {
-      std::lock_guard lock(mutex);
-      s = m.status;
-    }
-    publish("machine", to_json(s));
-  }
+  publish("machine", to_json(s));
+}
 
-  Machine* machine(const std::string& name) const {
-    for (const auto& m : machines)
-      if (m->config.name == name) return m.get();
-    return nullptr;
-  }
+Machine* Station::Impl::machine(const std::string& name) const {
+  for (const auto& m : machines)
+    if (m->config.name == name) return m.get();
+  return nullptr;
+}
 
-  // ---- planning ----
-
-  void worker_loop() {
-    while (!stopping) {
-      std::uint64_t generation;
-      {
-        std::lock_guard lock(mutex);
-        generation = work_generation;
-      }
-      std::optional<Job> j;
-      try {
-        j = store->claim_queued();
-      } catch (const std::exception& e) {
-        std::cerr << "crdbrd station: job store: " << e.what() << "\n";
-      }
-      if (!j) {
-        std::unique_lock lock(mutex);
-        work.wait_for(lock, std::chrono::seconds(2), [&] { return stopping || work_generation != generation; });
-        continue;
-      }
-      publish_job(j);
-      plan_job(*j);
-    }
-  }
-
-  /// The job folder is written: program every sheet for the job's machine, and the job is ready
-  /// (waiting for the operator's start). The message: `what` + "K sheet(s)" + `sheet` + the machine.
-  void program_and_wait(const Job& j, const layout::Layout& lay, const std::string& what, const std::string& sheet) {
-    const Machine* m = machine(j.machine);
-    if (!m) throw Error(ExitCode::usage, "the station has no machine " + j.machine + " (any more)");
-    const auto programs = device::write_job_programs(j.job_dir, device::find_profile(m->profile), {});
-    std::ostringstream msg;
-    msg << what << layout::summarize(lay).sheets << " sheet(s)" << sheet << " for " << m->config.name << " ("
-        << m->profile << "): waiting for the operator's start";
-    publish_job(store->update(
-        j.id,
-        [&](Job& k) {
-          k.state = JobState::ready;
-          k.sheet = 1;
-          k.sheets = static_cast<int>(programs.size());
-          k.progress = 0;
-          k.message = msg.str();
-        },
-        "", {JobState::planning}));
-  }
-
-  /// A finished job (source "job"): rendered into its folder and programmed for the machine.
-  void prepare_job(const Job& j) {
-    try {
-      const JobUpload up = read_job_upload(j.mesh_path, j.name);
-      const layout::Layout& lay = up.layout;
-      const Design& design = up.design;
-      layout::write_job(lay, design, j.job_dir);
-      // The job's own layout.json, as it was sent (write_job wrote it from what Layout keeps).
-      write_file_atomically((fs::path(j.job_dir) / "layout.json").string(), up.layout_json + "\n");
-      program_and_wait(j, lay, "a finished job: " + std::to_string(design.pieces.size()) + " pieces on ", "");
-    } catch (const std::exception& e) {
-      const JobState to = stopping ? JobState::queued : JobState::failed;
-      publish_job(store->set_state(j.id, to, replace_all(e.what(), j.mesh_path, j.name), {JobState::planning}));
-    }
-  }
-
-  void plan_job(const Job& j) {
-    if (j.source_kind == "job") return prepare_job(j);
-    const auto t0 = Clock::now();
-    const double budget = config.limits.plan_seconds;
-    bool timed_out = false;
-    auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
-    try {
-      JobSettings s = settings_of(options_of(j.options_json));
-      MeshReport report;
-      const Mesh mesh = load_mesh(j.mesh_path, s.mesh, &report);
-      auto last = Clock::now() - std::chrono::seconds(10);
-      s.plan.progress = [&](const std::string& stage, double f) {
-        if (elapsed() > budget) timed_out = true;
-        if (Clock::now() - last > std::chrono::milliseconds(250)) {
-          last = Clock::now();
-          publish("progress", {{"job", j.id}, {"stage", stage}, {"fraction", f}});
-        }
-        return !stopping && !timed_out;
-      };
-      PlanResult r = plan(mesh, s.plan);
-      r.design.source.mesh = j.name;
-      r.design.source.triangles = mesh.triangles.size();
-      r.design.source.transform = report.transform;
-      if (stopping) throw Error(ExitCode::interrupted, "stopped");
-      s.layout.time_limit_s = std::max(0.1, std::min(s.layout.time_limit_s, budget - elapsed()));
-      publish("progress", {{"job", j.id}, {"stage", "layout"}, {"fraction", 0.0}});
-      const layout::Layout lay = layout::make_layout(r.design, s.layout);
-      layout::write_job(lay, r.design, j.job_dir);
-      program_and_wait(j, lay, std::to_string(r.design.pieces.size()) + " pieces on ", " of " + s.layout.sheet.name);
-    } catch (const std::exception& e) {
-      std::string why = e.what();
-      JobState to = JobState::failed;
-      if (stopping) {
-        to = JobState::queued;
-        why = "the station stopped during planning: queued again";
-      } else if (timed_out) {
-        why = "planning took longer than the station's limit of " + std::to_string(static_cast<int>(budget)) +
-              " s (limits.plan_seconds); try fewer planes or a smaller beam";
-      } else if (dynamic_cast<const std::bad_alloc*>(&e)) {
-        why = "out of memory; try fewer planes or a smaller mesh";
-      }
-      why = replace_all(why, j.mesh_path, j.name);
-      publish_job(store->set_state(j.id, to, why, {JobState::planning}));
-    }
-  }
-
-  // ---- cutting ----
-
-  /// Whether the machine's device opens now (a simulator always does); `why` says what failed.
-  /// Opening is all it does: a serial GRBL board may reset on it, as with any sender.
-  static bool device_opens(const Machine& m, std::string& why) {
-    try {
-      const device::DeviceUri uri = device::parse_device_uri(m.config.device);
-      if (uri.kind == device::DeviceUri::Kind::sim) return true;
-      device::OpenOptions oo;
-      oo.connect_timeout = std::chrono::milliseconds(2000);
-      auto t = device::open_transport(uri, oo);
-      t->close();
-      return true;
-    } catch (const std::exception& e) {
-      why = e.what();
-      return false;
-    }
-  }
-
-  void machine_loop(Machine& m) {
-    std::unique_lock lock(mutex);
-    for (bool first = true;; first = false) {
-      // An offline machine is tried at once and then every few seconds; once its device opens it
-      // is idle again.
-      const bool offline = m.status.state == MachineState::offline;
-      if (offline && !first) m.wake.wait_for(lock, kReconnectInterval, [&] { return stopping || m.pending != 0; });
-      else if (!offline) m.wake.wait(lock, [&] { return stopping || m.pending != 0; });
-      if (stopping && m.pending == 0) return;
-      if (m.pending == 0) {
-        if (m.status.state != MachineState::offline) continue;
-        lock.unlock();
-        std::string why;
-        const bool back = device_opens(m, why);
-        lock.lock();
-        if (m.pending != 0 || m.status.state != MachineState::offline) continue;
-        if (back) {
-          m.status.state = MachineState::idle;
-          m.status.message = "connected again";
-        } else if (m.status.message == why) {
-          continue;  // still away, nothing new to tell
-        } else {
-          m.status.message = why;
-        }
-        lock.unlock();
-        publish_machine(m);
-        lock.lock();
-        continue;
-      }
-      const std::int64_t id = m.pending;
-      const bool resume = m.resume;
-      m.pending = 0;
-      lock.unlock();
-      cut(m, id, resume);
-      lock.lock();
-    }
-  }
-
-  void finish(Machine& m, std::int64_t id, MachineState machine_state, const std::string& machine_message,
-              const std::function<void(Job&)>& change) {
-    const std::optional<Job> done = store->update(id, change, "", {JobState::cutting, JobState::paused});
-    {
-      std::lock_guard lock(mutex);
-      m.status.job = 0;
-      m.status.progress = 0;
-      m.status.state = machine_state;
-      m.status.message = machine_message;
-    }
-    publish_job(done);
-    publish_machine(m);
-  }
-
-  void cut(Machine& m, std::int64_t id, bool resume) {
-    const Job j = *store->job(id);
-    device::CutOptions co;
-    co.job_dir = j.job_dir;
-    co.device_uri = m.config.device;
-    co.sheet = j.sheet;
-    co.profile = m.profile;
-    co.resume = resume;
-    co.sim_time_scale = m.config.sim_time_scale;
-    const int sheets = std::max(1, j.sheets);
-    auto last_publish = Clock::now() - std::chrono::seconds(10), last_store = last_publish;
-    auto on_event = [&](const device::CutEvent& e) {
-      if (e.kind == device::CutEvent::Kind::log) {
-        try {
-          store->add_event(id, e.text);
-        } catch (...) {
-        }
-        publish("log", {{"job", id}, {"machine", m.config.name}, {"text", e.text}});
-        return;
-      }
-      const device::Progress& p = e.progress;
-      const double fraction = std::clamp((j.sheet - 1 + p.percent / 100) / sheets, 0.0, 1.0);
-      {
-        std::lock_guard lock(mutex);
-        m.status.progress = fraction;
-      }
-      const auto now = Clock::now();
-      if (now - last_store > std::chrono::seconds(1)) {
-        last_store = now;
-        try {
-          store->set_progress(id, fraction);
-        } catch (...) {
-        }
-      }
-      if (now - last_publish > std::chrono::milliseconds(250)) {
-        last_publish = now;
-        publish("progress", {{"job", id},
-                             {"machine", m.config.name},
-                             {"sheet", j.sheet},
-                             {"fraction", fraction},
-                             {"percent", p.percent},
-                             {"eta_s", p.eta_s},
-                             {"operation", p.operation},
-                             {"state", p.state},
-                             {"x", p.position_mm.x},
-                             {"y", p.position_mm.y},
-                             // The program line executing (-1: not known now); in sheet-N.gcode/.hpgl
-                             // as the job folder has it unless resumed (a shortened program).
-                             {"line", p.executing_line},
-                             {"resumed", resume}});
-      }
-    };
-    device::CutReport r;
-    try {
-      if (!resume) device::write_job_programs(j.job_dir, device::find_profile(m.profile), {}, j.sheet);
-      r = device::run_cut(co, m.control, on_event);
-    } catch (const std::exception& e) {
-      // Nothing moved: the job waits as it was.
-      const auto* err = dynamic_cast<const Error*>(&e);
-      const bool device_problem = err && err->code() == ExitCode::device_error;
-      const std::string why = std::string("the cut could not start: ") + e.what();
-      finish(m, id, device_problem ? MachineState::offline : MachineState::idle, why, [&](Job& k) {
-        k.state = resume ? JobState::interrupted : JobState::ready;
-        k.message = why;
-      });
-      return;
-    }
-    const std::string what = r.result.message;
-    const std::string sheet_text = "sheet " + std::to_string(j.sheet) + " of " + std::to_string(sheets);
-    switch (r.result.outcome) {
-      case device::StreamOutcome::done:
-        finish(m, id, MachineState::idle, "", [&](Job& k) {
-          if (k.sheet < sheets) {
-            k.state = JobState::ready;
-            k.progress = static_cast<double>(k.sheet) / sheets;
-            k.message = sheet_text + " cut: load the next board, then start sheet " + std::to_string(k.sheet + 1);
-            ++k.sheet;
-          } else {
-            k.state = JobState::done;
-            k.progress = 1;
-            k.message = "all " + std::to_string(sheets) + " sheet(s) cut";
-          }
-        });
-        return;
-      case device::StreamOutcome::aborted:
-        if (stopping) {
-          finish(m, id, MachineState::idle, "", [&](Job& k) {
-            k.state = JobState::interrupted;
-            k.message = "the station shut down during " + sheet_text +
-                        " (held, then stopped with the beam off): start resumes it";
-          });
-        } else {
-          finish(m, id, MachineState::idle, "", [&](Job& k) {
-            k.state = JobState::aborted;
-            k.message = "aborted by the operator during " + sheet_text + " (the machine stopped with the beam off)";
-          });
-        }
-        return;
-      case device::StreamOutcome::error:
-      case device::StreamOutcome::alarm: {
-        const bool alarm = r.result.outcome == device::StreamOutcome::alarm;
-        finish(m, id, alarm ? MachineState::alarm : MachineState::idle, what, [&](Job& k) {
-          k.state = JobState::failed;
-          k.message = sheet_text + ": " + what;
-        });
-        return;
-      }
-      case device::StreamOutcome::lost:
-      case device::StreamOutcome::timeout:
-        finish(m, id, MachineState::offline, what, [&](Job& k) {
-          k.state = JobState::interrupted;
-          k.message = sheet_text + ": the machine went away (" + what + "): start resumes it";
-        });
-        return;
-    }
-  }
-
-  /// Pause (feed hold) or resume the cut of job `id`.
-  void hold(std::int64_t id, bool on) {
-    Machine* m = nullptr;
-    std::optional<Job> changed;
-    {
-      std::lock_guard lock(mutex);
-      const Job j = self->job(id);
-      const JobState from = on ? JobState::cutting : JobState::paused;
-      m = machine_of(id);
-      if (j.state != from || !m)
-        throw RequestError(409, "job " + std::to_string(id) + " is " + job_state_name(j.state) + ", not " +
-                                    job_state_name(from) +
-                                    (j.state == JobState::interrupted ? " (an interrupted job resumes with start)" : ""));
-      m->control.hold = on;
-      changed = store->set_state(id, on ? JobState::paused : JobState::cutting, on ? "feed hold" : "", {from});
-      m->status.state = on ? MachineState::paused : MachineState::cutting;
-    }
-    publish_job(changed);
-    publish_machine(*m);
-  }
-
-  /// The machine cutting job `id` (under `mutex`).
-  Machine* machine_of(std::int64_t id) const {
-    for (const auto& m : machines)
-      if (m->status.job == id) return m.get();
-    return nullptr;
-  }
-};
+Machine* Station::Impl::machine_of(std::int64_t id) const {
+  for (const auto& m : machines)
+    if (m->status.job == id) return m.get();
+  return nullptr;
+}
 
 Station::Station(Config config) : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
