@@ -63,6 +63,14 @@ struct Parser {
     return x;
   }
 
+  /// A whole number within [min, max].
+  double whole(const json& obj, const std::string& key, const std::string& field, double fallback, double min,
+               double max) const {
+    const double x = number(obj, key, field, fallback, min, max);
+    if (std::floor(x) != x) fail(field, "must be a whole number, got " + obj.at(key).dump());
+    return x;
+  }
+
   bool flag(const json& obj, const std::string& key, const std::string& field, bool fallback) const {
     if (!obj.contains(key)) return fallback;
     if (!obj.at(key).is_boolean()) fail(field, "must be true or false");
@@ -74,6 +82,14 @@ bool valid_machine_name(const std::string& s) {
   if (s.empty() || s.size() > 64) return false;
   for (char c : s)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_')) return false;
+  return true;
+}
+
+/// A DNS name: labels of letters, digits and '-', joined by dots; at most 253 characters.
+bool valid_host_name(const std::string& s) {
+  if (s.empty() || s.size() > 253 || s.front() == '.' || s.back() == '.' || s.find("..") != std::string::npos) return false;
+  for (char c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.')) return false;
   return true;
 }
 
@@ -132,7 +148,7 @@ Config parse_config(const std::string& text, const std::string& source, const st
   } catch (const json::exception& e) {
     throw Error(ExitCode::bad_format, source + ": not valid JSON: " + e.what());
   }
-  p.only(j, "", {"listen", "data_dir", "machines", "limits", "workers", "require_token"});
+  p.only(j, "", {"listen", "data_dir", "machines", "hosts", "limits", "workers", "require_token"});
   Config c;
   c.listen = p.text(j, "listen", "listen", c.listen);
   {
@@ -142,18 +158,36 @@ Config parse_config(const std::string& text, const std::string& source, const st
   }
   c.data_dir = p.text(j, "data_dir", "data_dir", c.data_dir);
   if (!base_dir.empty() && fs::path(c.data_dir).is_relative()) c.data_dir = (fs::path(base_dir) / c.data_dir).lexically_normal().string();
-  c.workers = static_cast<int>(p.number(j, "workers", "workers", c.workers, 1, 64));
-  if (j.contains("workers") && std::floor(j["workers"].get<double>()) != j["workers"].get<double>())
-    p.fail("workers", "must be a whole number");
+  c.workers = static_cast<int>(p.whole(j, "workers", "workers", c.workers, 1, 64));
+  if (j.contains("hosts")) {
+    if (!j["hosts"].is_array()) p.fail("hosts", "must be an array of host names, e.g. [\"workshop.local\"]");
+    std::size_t i = 0;
+    for (const json& h : j["hosts"]) {
+      const std::string where = "hosts[" + std::to_string(i++) + "]";
+      if (!h.is_string() || !valid_host_name(h.get<std::string>()))
+        p.fail(where, "must be a host name of letters, digits, '-' and '.', e.g. \"workshop.local\"");
+      std::string name = h.get<std::string>();
+      for (char& ch : name) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+      c.hosts.push_back(name);
+    }
+  }
   c.require_token = p.flag(j, "require_token", "require_token", false);
   if (j.contains("limits")) {
     const json& l = j["limits"];
-    p.only(l, "limits", {"upload_bytes", "triangles", "plan_seconds"});
+    p.only(l, "limits", {"upload_bytes", "triangles", "plan_seconds", "plan_memory_bytes", "connections",
+                         "idle_seconds", "queued_jobs", "data_bytes"});
     c.limits.upload_bytes = static_cast<std::uint64_t>(
         p.number(l, "upload_bytes", "limits.upload_bytes", static_cast<double>(c.limits.upload_bytes), 1024, 4.0e9));
     c.limits.triangles = static_cast<std::uint64_t>(
         p.number(l, "triangles", "limits.triangles", static_cast<double>(c.limits.triangles), 4, 1.0e9));
     c.limits.plan_seconds = p.number(l, "plan_seconds", "limits.plan_seconds", c.limits.plan_seconds, 1, 86400);
+    c.limits.plan_memory_bytes = static_cast<std::uint64_t>(p.number(
+        l, "plan_memory_bytes", "limits.plan_memory_bytes", static_cast<double>(c.limits.plan_memory_bytes), 256.0 * (1 << 20), 1.0e12));
+    c.limits.connections = static_cast<int>(p.whole(l, "connections", "limits.connections", c.limits.connections, 4, 10000));
+    c.limits.idle_seconds = p.number(l, "idle_seconds", "limits.idle_seconds", c.limits.idle_seconds, 1, 3600);
+    c.limits.queued_jobs = static_cast<int>(p.whole(l, "queued_jobs", "limits.queued_jobs", c.limits.queued_jobs, 1, 1000000));
+    c.limits.data_bytes = static_cast<std::uint64_t>(
+        p.number(l, "data_bytes", "limits.data_bytes", static_cast<double>(c.limits.data_bytes), 1 << 20, 1.0e15));
   }
   if (j.contains("machines")) {
     if (!j["machines"].is_array()) p.fail("machines", "must be an array of {name, device, profile}");

@@ -16,15 +16,23 @@ struct MachineConfig {
 };
 
 struct Limits {
-  std::uint64_t upload_bytes = 64ull << 20;  ///< largest request body (a mesh upload)
+  std::uint64_t upload_bytes = 64ull << 20;  ///< largest request body (a mesh upload), bytes
   std::uint64_t triangles = 2'000'000;       ///< largest mesh accepted
-  double plan_seconds = 300;                 ///< planning (and layout) time per job
+  double plan_seconds = 300;                 ///< wall-clock time of a job's planning worker (plan, layout, programs), s
+  std::uint64_t plan_memory_bytes = 4ull << 30;  ///< address space of a job's planning worker, bytes
+  int connections = 128;                     ///< HTTP connections open at once (event streams included)
+  double idle_seconds = 30;                  ///< an HTTP read that gets no byte for this long ends the connection, s
+  int queued_jobs = 200;                     ///< jobs waiting (queued, planning, ready, interrupted) at once
+  std::uint64_t data_bytes = 20ull << 30;    ///< the data folder's size (uploads, job folders, store), bytes
 };
 
 struct Config {
   std::string listen = "127.0.0.1:8040";  ///< HOST:PORT (port 0: any free port)
   std::string data_dir = "./station-data";  ///< relative paths: from the config file's folder
   std::vector<MachineConfig> machines;
+  /// Host names (besides IP addresses and `localhost`) that requests may name in their `Host`
+  /// header: the station's LAN name, e.g. "workshop.local". Others are refused (DNS rebinding).
+  std::vector<std::string> hosts;
   Limits limits;
   int workers = 1;              ///< planning threads
   bool require_token = false;   ///< also require the token on a loopback address
