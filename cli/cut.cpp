@@ -79,6 +79,7 @@ int exit_code_of(device::StreamOutcome o) {
     case device::StreamOutcome::alarm: return static_cast<int>(ExitCode::machine_error);
     case device::StreamOutcome::lost:
     case device::StreamOutcome::timeout: return static_cast<int>(ExitCode::device_error);
+    case device::StreamOutcome::host_error: return static_cast<int>(ExitCode::write_failed);
   }
   return 1;
 }

@@ -61,7 +61,11 @@ class Log {
   void operator()(const std::string& text) {
     out_ << now_text() << " " << text << "\n";
     out_.flush();
-    if (sink_) sink_(CutEvent{CutEvent::Kind::log, text, {}});
+    if (!sink_) return;
+    try {  // a line the operator could not be shown is no reason to stop (cut.log has it)
+      sink_(CutEvent{CutEvent::Kind::log, text, {}});
+    } catch (...) {
+    }
   }
 
  private:
@@ -233,7 +237,16 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
   state["resume_stroke"] = resume_at;
   state["status"] = result.outcome == StreamOutcome::done ? "done" : stream_outcome_name(result.outcome);
   state["message"] = result.message;
-  save_state();
+  // The machine has stopped: from here on nothing may throw, whatever failed (the disk is full,
+  // no descriptors are left). The state on disk then keeps the last contour it could record.
+  try {
+    save_state();
+  } catch (const std::exception& e) {
+    report.state_saved = false;
+    report.result.message += std::string(report.result.message.empty() ? "" : "; ") +
+                             "the cut state could not be written (" + e.what() +
+                             "): a resume starts at the last contour recorded before that";
+  }
   if (result.outcome == StreamOutcome::done) {
     log("sheet " + std::to_string(o.sheet) + " done");
   } else {
@@ -242,9 +255,13 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
         std::to_string(resume_at + 1) + " of " + std::to_string(strokes_total));
   }
   const std::string trace = "sim-trace-" + std::to_string(o.sheet);
-  if (transport->save_trace(dir.string(), trace)) {
-    report.trace_stem = (dir / trace).string();
-    log("simulator trace: " + report.trace_stem + ".png");
+  try {
+    if (transport->save_trace(dir.string(), trace)) {
+      report.trace_stem = (dir / trace).string();
+      log("simulator trace: " + report.trace_stem + ".png");
+    }
+  } catch (const std::exception& e) {
+    log(std::string("simulator trace not written: ") + e.what());
   }
   return report;
 }

@@ -471,6 +471,24 @@ StreamResult GrblStreamer::stream(const MachineProgram& program, const ProgramTe
     if (o == StreamOutcome::done) r.executed_through = static_cast<std::int64_t>(n) - 1;
     return r;
   };
+  // This side failed (a progress handler could not write its state: disk full, no descriptors
+  // left; memory): stop as for an abort, whatever else is broken, and say how far it got.
+  const auto host_failure = [&](const std::string& what) {
+    r.message = "the cut stopped because the computer running it failed: " + what;
+    try {
+      soft_reset();
+      final_status();
+      r.message += "; soft reset (beam off)";
+    } catch (...) {
+      try {
+        t_.write(std::string(1, kReset), 200ms);  // beam off, if the link still takes it
+        r.message += "; soft reset sent (beam off)";
+      } catch (...) {
+        r.message += "; the soft reset could not be sent: check the machine";
+      }
+    }
+    return finish(StreamOutcome::host_error);
+  };
 
   try {
     for (;;) {
@@ -583,13 +601,17 @@ StreamResult GrblStreamer::stream(const MachineProgram& program, const ProgramTe
       }
     }
   } catch (const Error& e) {
-    if (e.code() != ExitCode::device_error) throw;
+    if (e.code() != ExitCode::device_error) return host_failure(e.what());
     r.message = e.what();
     try {
       t_.write(std::string(1, kReset), 200ms);
     } catch (const Error&) {
     }
     return finish(StreamOutcome::lost);
+  } catch (const std::exception& e) {
+    return host_failure(e.what());
+  } catch (...) {
+    return host_failure("an unknown exception");
   }
 }
 

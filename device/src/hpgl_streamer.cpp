@@ -127,12 +127,31 @@ StreamResult HpglStreamer::stream(const MachineProgram& program, const ProgramTe
     report(true);
     return true;
   };
-  const auto finish = [&](StreamOutcome o) {
+  const auto finish = [&](StreamOutcome o) -> StreamResult {
     r.outcome = o;
     r.lines_acked = lines_within(estimate_taken());
     r.executed_through = o == StreamOutcome::done && confirmed ? static_cast<std::int64_t>(n) - 1 : std::max<std::int64_t>(-1, executed_through());
     r.last_position_mm = map.end_of(static_cast<std::int64_t>(r.lines_acked) - 1);
     return r;
+  };
+  // This side failed mid-job (its state could not be written: disk full, no descriptors left;
+  // memory): stop as for an abort, pen up, and say how far it got. A line sent in part is sent
+  // to its end first (a cut instruction cut short would run to a wrong point), then the pen-up.
+  const auto host_failure = [&](const std::string& what) {
+    r.message = "the cut stopped because the computer running it failed: " + what;
+    try {
+      if (sent < data.size() && sent != 0 && !std::binary_search(line_end.begin(), line_end.end(), sent)) {
+        const std::size_t end = line_end[lines_within(sent)];
+        t_.write(std::string_view(data).substr(sent, end - sent), 2000ms);
+        sent = end;
+      }
+      if (options_.abort_clears_buffer) t_.write("\x1b.K", 2000ms);
+      t_.write("PU;SP0;\n", 2000ms);
+      r.message += "; pen up (PU;SP0;)";
+    } catch (...) {
+      r.message += "; the pen-up could not be sent: check the plotter";
+    }
+    return finish(StreamOutcome::host_error);
   };
 
   try {
@@ -241,9 +260,13 @@ StreamResult HpglStreamer::stream(const MachineProgram& program, const ProgramTe
     report(true);
     return finish(StreamOutcome::done);
   } catch (const Error& e) {
-    if (e.code() != ExitCode::device_error) throw;
+    if (e.code() != ExitCode::device_error) return host_failure(e.what());
     r.message = e.what();
     return finish(StreamOutcome::lost);
+  } catch (const std::exception& e) {
+    return host_failure(e.what());
+  } catch (...) {
+    return host_failure("an unknown exception");
   }
 }
 

@@ -11,6 +11,7 @@ const char* stream_outcome_name(StreamOutcome outcome) {
     case StreamOutcome::alarm: return "alarm";
     case StreamOutcome::lost: return "lost";
     case StreamOutcome::timeout: return "timeout";
+    case StreamOutcome::host_error: return "host-error";
   }
   return "unknown";
 }

@@ -549,3 +549,40 @@ TEST(GrblStreamer, MessagesOfErrorAndAlarmCodes) {
 }
 
 }  // namespace
+
+// This side fails mid-job (the progress handler throws, as a state file that cannot be written
+// does): the streamer never lets it escape past the machine; it soft-resets (beam off) and says
+// how far the job got.
+TEST(GrblStreamer, AFailureOnThisSideMidJobResetsWithTheBeamOff) {
+  Rig rig(co2(), {}, {}, 300);
+  GrblStreamer g(*rig.link);
+  g.connect();
+  const std::int64_t base = rig.lines();
+  StreamControl c;
+  StreamResult r;
+  ASSERT_NO_THROW(r = g.stream(job(), job_text(), c, [&](const Progress& p) {
+    if (p.percent > 30) throw Error(ExitCode::write_failed, "cut-state.json: cannot write (No space left on device)");
+  }));
+  EXPECT_EQ(r.outcome, StreamOutcome::host_error) << r.message;
+  EXPECT_NE(r.message.find("No space left"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("soft reset (beam off)"), std::string::npos) << r.message;
+  ASSERT_TRUE(rig.host->wait_idle(10s));
+  const sim::Trace t = rig.host->trace();
+  const double reset_at = last_reset_time(t);
+  ASSERT_GT(reset_at, 0) << "the machine got a soft reset";
+  for (const auto& s : t.segments) EXPECT_FALSE(s.on && s.t_start_s >= reset_at) << "a burn after the reset";
+  EXPECT_GT(r.executed_through, 10);
+  EXPECT_LT(r.executed_through, static_cast<std::int64_t>(job_text().line_move.size()) - 1);
+  expect_executed(t, job(), job_text(), base, r.executed_through);
+  // Any exception, not only crdbrd's own.
+  Rig rig2(co2(), {}, {}, 300);
+  GrblStreamer g2(*rig2.link);
+  g2.connect();
+  StreamControl c2;
+  ASSERT_NO_THROW(r = g2.stream(job(), job_text(), c2, [&](const Progress& p) {
+    if (p.percent > 10) throw std::bad_alloc();
+  }));
+  EXPECT_EQ(r.outcome, StreamOutcome::host_error) << r.message;
+  ASSERT_TRUE(rig2.host->wait_idle(10s));
+  EXPECT_GT(last_reset_time(rig2.host->trace()), 0);
+}

@@ -224,3 +224,24 @@ TEST(HpglStreamer, LostLinkIsOutcomeLost) {
 }
 
 }  // namespace
+
+// This side fails mid-job: the line sent in part is finished (no instruction cut short, which
+// would run to a wrong point), then the pen goes up; nothing escapes past the plotter.
+TEST(HpglStreamer, AFailureOnThisSideMidJobLiftsThePen) {
+  Rig rig(kBaud, {}, 100);
+  HpglStreamer h(*rig.link, for_big_buffer());
+  StreamControl c;
+  StreamResult r;
+  ASSERT_NO_THROW(r = h.stream(job(), job_text(), c, [&](const Progress& p) {
+    if (p.lines_acked > job_text().line_move.size() / 4)
+      throw Error(ExitCode::write_failed, "cut-state.json: cannot write (Too many open files)");
+  }));
+  EXPECT_EQ(r.outcome, StreamOutcome::host_error) << r.message;
+  EXPECT_NE(r.message.find("pen up"), std::string::npos) << r.message;
+  ASSERT_TRUE(rig.host->wait_idle(20s));
+  const sim::Trace t = rig.host->trace();
+  EXPECT_FALSE(pen_down(*rig.host)) << "pen up at the end";
+  EXPECT_EQ(t.counters.errors, 0) << "no half instruction was left";
+  EXPECT_LT(t.counters.bytes_received, static_cast<std::int64_t>(job_text().text.size()));
+  expect_drawn(t, r.executed_through);
+}

@@ -43,12 +43,18 @@ struct CutReport {
   bool resumed = false;      ///< this run was a resume
   std::string device;        ///< the transport's description
   std::string trace_stem;    ///< simulated devices: where the trace was written (without extension)
+  /// false: the final cut-state.json could not be written (disk full, no descriptors); the file
+  /// keeps the last contour recorded during the cut, so a resume may cut a few contours again.
+  bool state_saved = true;
 };
 
 /// Runs the cut; blocks until it ends. `control` may be set from another thread (Ctrl-C).
 /// Throws Error before anything moves: bad job folder, profile, URI, a device that cannot be
-/// opened, a program the machine refuses, `--resume` with nothing to resume. Once streaming has
-/// begun, the outcome is in the report (and in cut-state.json), never an exception.
+/// opened, a program the machine refuses, `--resume` with nothing to resume, a state file that
+/// cannot be written. Once streaming has begun, the outcome is in the report (and in
+/// cut-state.json when it can be written), never an exception: whatever fails on this side
+/// (a handler of `on_event` that throws, the disk, descriptors) stops the machine with the beam
+/// off (StreamOutcome::host_error) and keeps the resume point.
 CutReport run_cut(const CutOptions& options, StreamControl& control,
                   const std::function<void(const CutEvent&)>& on_event = {});
 

@@ -37,6 +37,10 @@ enum class StreamOutcome {
   alarm,    ///< ALARM:N (never unlocked here)
   lost,     ///< the link was lost (disconnect, unplugged)
   timeout,  ///< the machine stopped answering
+  /// This side failed mid-job (the disk, file descriptors, memory, an exception in a progress
+  /// handler): the streamer stopped the machine as for an abort (GRBL soft reset: beam off;
+  /// plotters: pen up) and says how far it got. Resumable like `lost`.
+  host_error,
 };
 const char* stream_outcome_name(StreamOutcome outcome);
 
