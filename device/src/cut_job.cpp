@@ -3,11 +3,15 @@
 
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
+#include <thread>
 
 #include "crdbrd/device/grbl_streamer.hpp"
 #include "crdbrd/device/hpgl_streamer.hpp"
@@ -71,6 +75,69 @@ class Log {
  private:
   std::ofstream out_;
   const std::function<void(const CutEvent&)>& sink_;
+};
+
+/// cut-state.json written on a thread of its own, so the streaming thread never waits for a disk
+/// (an fsync on a busy disk can take a second, and GRBL's buffer would run dry). The newest state
+/// wins; the first failure is kept and raised on the streaming thread by check(), which stops
+/// the machine (the streamer's host_error path).
+class StateWriter {
+ public:
+  explicit StateWriter(std::string path) : path_(std::move(path)), thread_([this] { run(); }) {}
+  /// Writes what is pending, then ends.
+  ~StateWriter() {
+    {
+      std::lock_guard lock(mutex_);
+      done_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+  StateWriter(const StateWriter&) = delete;
+  StateWriter& operator=(const StateWriter&) = delete;
+  void post(std::string text) {
+    {
+      std::lock_guard lock(mutex_);
+      next_ = std::move(text);
+    }
+    wake_.notify_one();
+  }
+  /// Throws the first write's failure (once).
+  void check() {
+    std::lock_guard lock(mutex_);
+    if (failure_.empty() || raised_) return;
+    raised_ = true;
+    throw Error(ExitCode::write_failed, failure_);
+  }
+
+ private:
+  void run() {
+    std::unique_lock lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [&] { return done_ || next_; });
+      if (!next_) return;
+      const std::string text = std::move(*next_);
+      next_.reset();
+      lock.unlock();
+      std::string failed;
+      try {
+        write_file_atomically(path_, text);
+      } catch (const std::exception& e) {
+        failed = e.what();
+      }
+      lock.lock();
+      if (!failed.empty() && failure_.empty()) failure_ = failed;
+    }
+  }
+
+  std::string path_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::optional<std::string> next_;
+  std::string failure_;
+  bool raised_ = false;
+  bool done_ = false;
+  std::thread thread_;
 };
 
 }  // namespace
@@ -190,8 +257,12 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
 
   // Progress to the operator; and as each contour starts, every one before it is done: the state
   // says a resume would start there (so even a killed crdbrd loses nothing).
+  // A state that cannot be written (disk full, no descriptors left) stops the cut: check()
+  // throws here, on the streaming thread, and the streamer stops the machine.
   int last_saved = start_stroke;
+  auto writer = std::make_unique<StateWriter>(state_file.string());
   const auto on_progress = [&](const Progress& p) {
+    writer->check();
     if (on_event) on_event(CutEvent{CutEvent::Kind::progress, "", p});
     if (p.executing_line < 0 || p.executing_line >= static_cast<std::int64_t>(text.line_move.size())) return;
     const long m = static_cast<long>(text.line_move[static_cast<std::size_t>(p.executing_line)]);
@@ -199,7 +270,8 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
     if (k > last_saved) {
       last_saved = k;
       state["resume_stroke"] = k;
-      save_state();
+      state["updated"] = now_text();
+      writer->post(state.dump(1) + "\n");
     }
   };
   StreamResult result;
@@ -226,6 +298,8 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
     HpglStreamer hpgl(*transport);
     result = hpgl.stream(run, text, control, on_progress);
   }
+
+  writer.reset();  // the last contour's state is on disk (or could not be written) before the final one
 
   // Where a resume starts: after the last move known to be executed.
   const int resume_at =
