@@ -18,6 +18,7 @@
 #include "crdbrd/planner/mesh.hpp"
 #include "crdbrd/planner/planner.hpp"
 #include "crdbrd/planner/sampling.hpp"
+#include "crdbrd/station/worker.hpp"
 #include "cut.hpp"
 #include "render.hpp"
 #include "simulate.hpp"
@@ -421,6 +422,12 @@ int main(int argc, char** argv) {
   cli::StationClientArgs submit_args, queue_args;
   CLI::App* submit_cmd = cli::add_submit_command(app, submit_args);
   CLI::App* queue_cmd = cli::add_queue_command(app, queue_args);
+  // The station's planning worker (one process per job, crdbrd/station/worker.hpp): started by
+  // `crdbrd station` itself, so not listed in --help (an empty group hides it).
+  long worker_station_pid = 0;
+  CLI::App* worker_cmd = app.add_subcommand("station-worker", "The station's planning worker (started by the station)");
+  worker_cmd->group("");
+  worker_cmd->add_option("--station-pid", worker_station_pid, "The station's process id")->required();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -441,6 +448,7 @@ int main(int argc, char** argv) {
     if (*station_cmd) return cli::run_station(station_config);
     if (*submit_cmd) return cli::run_submit(submit_args);
     if (*queue_cmd) return cli::run_queue(queue_args);
+    if (*worker_cmd) return station::run_station_worker(worker_station_pid);
   } catch (const Error& e) {
     std::cerr << "crdbrd: error: " << e.what() << "\n";
     return e.exit_code();

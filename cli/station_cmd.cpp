@@ -4,7 +4,9 @@
 #include "station_cmd.hpp"
 
 #include <pthread.h>
+#include <sys/resource.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -22,12 +24,41 @@ namespace crdbrd::cli {
 
 CLI::App* add_station_command(CLI::App& app, std::string& config_path) {
   CLI::App* cmd = app.add_subcommand("station", "Run the fabrication station: job queue, machines, HTTP API (docs/station.md)");
-  cmd->add_option("--config", config_path, "Station config file (JSON: listen, data_dir, machines, limits, workers)");
+  cmd->add_option("--config", config_path, "Station config file (JSON: listen, data_dir, machines, hosts, limits, workers); without it: loopback, ./station-data, one simulated laser");
   return cmd;
 }
 
+namespace {
+
+/// The station without a config: on loopback, with one simulated laser, so a newcomer can submit,
+/// preview and "cut" at once. Nothing real moves.
+station::Config default_config() {
+  station::Config c;
+  station::MachineConfig m;
+  m.name = "simulated-laser";
+  m.device = "sim:grbl";
+  m.profile = "grbl-co2-600";
+  m.sim_time_scale = 10;
+  c.machines.push_back(m);
+  return c;
+}
+
+/// Descriptors: up to the hard limit (the connection cap leaves a reserve under it for the
+/// machines, the store and the planning workers).
+void raise_descriptor_limit() {
+  rlimit r{};
+  if (::getrlimit(RLIMIT_NOFILE, &r) == 0 && r.rlim_cur < r.rlim_max) {
+    r.rlim_cur = std::min<rlim_t>(r.rlim_max, 65536);
+    ::setrlimit(RLIMIT_NOFILE, &r);
+  }
+}
+
+}  // namespace
+
 int run_station(const std::string& config_path) {
-  station::Config config = config_path.empty() ? station::Config{} : station::load_config(config_path);
+  const bool defaults = config_path.empty();
+  station::Config config = defaults ? default_config() : station::load_config(config_path);
+  raise_descriptor_limit();
   sigset_t signals, old;
   sigemptyset(&signals);
   sigaddset(&signals, SIGINT);
@@ -37,11 +68,16 @@ int run_station(const std::string& config_path) {
   {
     station::Station st(config);
     const auto& rec = st.store().recovery();
-    if (rec.requeued || rec.interrupted)
-      std::printf("recovered   %d job(s) queued again, %d interrupted cut(s) to resume\n", rec.requeued, rec.interrupted);
+    if (rec.requeued || rec.interrupted || rec.failed)
+      std::printf("recovered   %d job(s) queued again, %d interrupted cut(s) to resume, %d job(s) failed (planning "
+                  "interrupted twice)\n",
+                  rec.requeued, rec.interrupted, rec.failed);
     station::HttpServer server(st, station::http_options(config));
     std::printf("station     %s (data in %s, %zu machine(s))\n", server.url().c_str(),
                 std::filesystem::absolute(config.data_dir).string().c_str(), config.machines.size());
+    if (defaults)
+      std::printf("machine     simulated-laser: a simulated GRBL laser (sim:grbl, 10x speed), nothing is cut;\n"
+                  "            give --config station.json for real machines (docs/station.md)\n");
     if (config.token_required())
       std::printf("token       required: Authorization: Bearer $(cat %s/token)\n", config.data_dir.c_str());
     std::printf("stop with   Ctrl-C\n");

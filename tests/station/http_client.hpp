@@ -1,6 +1,9 @@
 #pragma once
 // A real HTTP client for the station tests (Boost.Beast, synchronous): one request per
-// connection, and an event-stream reader on its own thread.
+// connection, and an event-stream reader on its own thread. It names the station in its Host
+// (127.0.0.1:PORT) and sends X-Crdbrd-Client on every request but a GET, as the station's own
+// clients do; a header given in `headers` replaces its own, and one given empty is left out
+// (the tests of what the station refuses).
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
@@ -30,8 +33,12 @@ inline Reply request(unsigned short port, http::verb method, const std::string& 
   tcp::socket socket(ioc);
   socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
   http::request<http::string_body> req{method, target, 11};
-  req.set(http::field::host, "127.0.0.1");
-  for (const auto& [k, v] : headers) req.set(k, v);
+  req.set(http::field::host, "127.0.0.1:" + std::to_string(port));
+  if (method != http::verb::get && method != http::verb::head) req.set("X-Crdbrd-Client", "test");
+  for (const auto& [k, v] : headers) {
+    if (v.empty()) req.erase(k);
+    else req.set(k, v);
+  }
   req.body() = body;
   req.prepare_payload();
   http::write(socket, req);
@@ -79,7 +86,8 @@ class EventStream {
  public:
   explicit EventStream(unsigned short port, const std::string& auth = "") : socket_(ioc_) {
     socket_.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), port));
-    std::string req = "GET /api/events HTTP/1.1\r\nHost: 127.0.0.1\r\nAccept: text/event-stream\r\n";
+    std::string req = "GET /api/events HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) +
+                      "\r\nAccept: text/event-stream\r\n";
     if (!auth.empty()) req += "Authorization: " + auth + "\r\n";
     req += "\r\n";
     net::write(socket_, net::buffer(req));

@@ -41,7 +41,9 @@ struct Response {
 };
 
 /// A keep-alive HTTP/1.1 client on one TCP connection to 127.0.0.1:port; reconnects when the
-/// server closed it.
+/// server closed it. Like the station's own clients it names the station in its Host
+/// (127.0.0.1:PORT) and sends X-Crdbrd-Client on every request but GET and HEAD (the station
+/// refuses a request that changes something without it).
 class Client {
  public:
   explicit Client(int port, std::string token = {}) : port_(port), token_(std::move(token)) {}
@@ -49,11 +51,17 @@ class Client {
   Client(const Client&) = delete;
   Client& operator=(const Client&) = delete;
 
+  /// The X-Crdbrd-Client value sent from now on; empty: none (what a web page of another site
+  /// sends, for the tests of what the station refuses).
+  void set_client_header(std::string value) { client_header_ = std::move(value); }
+
   Response request(const std::string& method, const std::string& target, const std::string& body = {},
                    const std::string& content_type = "application/octet-stream") {
     for (int attempt = 0; attempt < 2; ++attempt) {
       if (fd_ < 0 && !connect_fd()) return {};
-      std::string req = method + " " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n";
+      std::string req = method + " " + target + " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port_) + "\r\n";
+      if (method != "GET" && method != "HEAD" && !client_header_.empty())
+        req += "X-Crdbrd-Client: " + client_header_ + "\r\n";
       if (!token_.empty()) req += "Authorization: Bearer " + token_ + "\r\n";
       if (!body.empty() || method == "POST")
         req += "Content-Type: " + content_type + "\r\nContent-Length: " + std::to_string(body.size()) + "\r\n";
@@ -139,6 +147,7 @@ class Client {
 
   int port_;
   std::string token_;
+  std::string client_header_ = "crdbrd-test";
   int fd_ = -1;
   bool fresh_ = false;
   std::string buf_;
@@ -182,16 +191,19 @@ class StationProcess {
   /// the station; url() is empty if it did not come up within 30 s (then log() says why).
   /// The data directory is dir/data: a second StationProcess on the same dir restarts the
   /// station on the same queue. `sim_time_scale`: the simulated laser moves this much faster.
+  /// `config_patch`: merged into the config (RFC 7396), e.g. {"limits": {"queued_jobs": 1000}}.
   StationProcess(const std::string& crdbrd, const std::filesystem::path& dir, int workers = 1,
-                 double sim_time_scale = 100, const std::string& device = "sim:grbl")
+                 double sim_time_scale = 100, const std::string& device = "sim:grbl",
+                 const nlohmann::json& config_patch = nlohmann::json::object())
       : dir_(dir) {
     std::filesystem::create_directories(dir);
-    const nlohmann::json config = {
+    nlohmann::json config = {
         {"listen", "127.0.0.1:0"},
         {"data_dir", (dir / "data").string()},
         {"workers", workers},
         {"machines",
          {{{"name", "laser"}, {"device", device}, {"profile", "grbl-co2-600"}, {"sim_time_scale", sim_time_scale}}}}};
+    config.merge_patch(config_patch);
     std::ofstream(dir / "station.json") << config.dump(2);
     const std::string out = (dir / "station.log").string();
     pid_ = ::fork();

@@ -22,6 +22,13 @@ inline fs::path mesh_dir() {
   return d && *d ? fs::path(d) : fs::path(CRDBRD_TEST_DATA_DEFAULT);
 }
 
+/// The crdbrd program (CTest's CRDBRD_BIN, else the build's): a Station run inside a test binary
+/// plans its jobs in `crdbrd station-worker` processes (Config::worker_executable).
+inline std::string crdbrd_bin() {
+  const char* b = std::getenv("CRDBRD_BIN");
+  return b && *b ? b : CRDBRD_BIN_DEFAULT;
+}
+
 inline std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::stringstream ss;
@@ -57,10 +64,10 @@ inline bool eventually(const std::function<bool()>& done, double seconds) {
   return done();
 }
 
-/// The simulated laser's trace of sheet 1 in `job_dir`: it burnt something, and no burn starts
-/// after the soft reset of the abort (the laser is off).
-inline void expect_no_burn_after_reset(const fs::path& job_dir) {
-  const auto trace = nlohmann::json::parse(slurp(job_dir / "sim-trace-1.json"));
+/// A simulated laser's trace: it burnt something, and no burn starts after the soft reset of the
+/// abort (the laser is off). expect_no_burn_after_reset: the trace of sheet 1 in `job_dir`.
+inline void expect_no_burn_after_reset_in(const fs::path& trace_file) {
+  const auto trace = nlohmann::json::parse(slurp(trace_file));
   double reset_t = -1;
   for (const auto& e : trace.at("events"))
     if (e.at("text").get<std::string>().find("reset") != std::string::npos) reset_t = e.at("t_s").get<double>();
@@ -73,5 +80,7 @@ inline void expect_no_burn_after_reset(const fs::path& job_dir) {
   }
   EXPECT_GT(burns, 0) << "it had cut something before the abort";
 }
+
+inline void expect_no_burn_after_reset(const fs::path& job_dir) { expect_no_burn_after_reset_in(job_dir / "sim-trace-1.json"); }
 
 }  // namespace station_test

@@ -1,6 +1,7 @@
 // The HTTP API on loopback with a real client: machines, submitting the elephant, its files,
-// start to done with live progress on the event stream, errors as JSON, malformed requests,
-// the upload limit and the token.
+// start to done with live progress on the event stream, the page's files, errors as JSON,
+// malformed requests, the upload limit and the token. (What the station refuses to other sites,
+// the connection cap and the idle timeouts: test_station_security.cpp.)
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -18,6 +19,7 @@ namespace fs = std::filesystem;
 Config config_in(const fs::path& dir) {
   Config c;
   c.data_dir = (dir / "data").string();
+  c.worker_executable = crdbrd_bin();
   c.machines.push_back({"laser", "sim:grbl", "grbl-co2-600", 400});
   c.limits.upload_bytes = 1 << 20;
   return c;
@@ -53,7 +55,17 @@ TEST(StationHttp, SubmitFilesStartToDoneWithLiveEvents) {
   r = get(port, "/");
   EXPECT_EQ(r.status, 200);
   EXPECT_EQ(r.headers["Content-Type"], "text/html; charset=utf-8");
+  EXPECT_NE(r.body.find("<script src=\"/station.js\""), std::string::npos) << r.body;
+  EXPECT_NE(r.body.find("href=\"/station.css\""), std::string::npos) << r.body;
+  r = get(port, "/station.js");
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(r.headers["Content-Type"], "text/javascript; charset=utf-8");
   EXPECT_NE(r.body.find("/api/events"), std::string::npos) << "the page follows the event stream";
+  EXPECT_NE(r.body.find("\"X-Crdbrd-Client\": \"page\""), std::string::npos) << "the page's requests may change things";
+  r = get(port, "/station.css");
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(r.headers["Content-Type"], "text/css; charset=utf-8");
+  EXPECT_NE(r.body.find("canvas{"), std::string::npos);
 
   EventStream events(port);
   const std::string mesh = slurp(mesh_dir() / "elephant.off");
@@ -126,7 +138,9 @@ TEST(StationHttp, ErrorsAreJsonAndMalformedRequestsDoNotHurtIt) {
   expect_error(post(port, "/api/jobs/1/explode"), 404);
   expect_error(get(port, "/api/jobs/1/files/preview.pdf"), 404);
   // Too large: refused from the Content-Length, before the body is read.
-  const std::string big = raw(port, "POST /api/jobs?name=a.off HTTP/1.1\r\nHost: x\r\nContent-Length: 999999999\r\n\r\nOFF");
+  const std::string big =
+      raw(port, "POST /api/jobs?name=a.off HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Crdbrd-Client: test\r\n"
+                "Content-Length: 999999999\r\n\r\nOFF");
   EXPECT_EQ(big.rfind("HTTP/1.1 413", 0), 0u) << big;
   EXPECT_NE(big.find("limits.upload_bytes"), std::string::npos) << big;
   // Garbage of every kind: a 400 or a closed connection, and the server goes on.
@@ -142,8 +156,8 @@ TEST(StationHttp, ErrorsAreJsonAndMalformedRequestsDoNotHurtIt) {
   EXPECT_EQ(get(port, "/api/machines").status, 200) << "the server survived";
   // Keep-alive: two requests on one connection.
   const std::string two = raw(port,
-                              "GET /api/machines HTTP/1.1\r\nHost: x\r\n\r\n"
-                              "GET /api/jobs HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+                              "GET /api/machines HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"
+                              "GET /api/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
   EXPECT_NE(two.find("\"machines\""), std::string::npos);
   EXPECT_NE(two.find("\"jobs\""), std::string::npos);
 }
@@ -185,7 +199,12 @@ TEST(StationHttp, TokenRequiredOffLoopbackAndOnRequest) {
   expect_error(get(port, "/?token=wrong"), 401);
   expect_error(get(port, "/?token=" + off.token + "&token=" + off.token), 401);
   expect_error(post(port, "/api/jobs?name=a.off&token=" + off.token, "OFF\n"), 401);
-  const std::string ev = raw(port, "GET /api/events HTTP/1.1\r\nHost: x\r\n\r\n");
+  // The page's script and style sheet are the same in every station: the browser fetches them by
+  // itself, without the token (the page opened as /?token=T has taken it out of the address).
+  EXPECT_EQ(get(port, "/station.js").status, 200);
+  EXPECT_EQ(get(port, "/station.css").status, 200);
+  expect_error(get(port, "/station.js/../api/jobs"), 401);
+  const std::string ev = raw(port, "GET /api/events HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
   EXPECT_EQ(ev.rfind("HTTP/1.1 401", 0), 0u) << ev.substr(0, 100);
   EventStream stream(port, auth);
   ASSERT_TRUE(eventually([&] { return stream.text().find("event: machine") != std::string::npos; }, 5));
@@ -220,8 +239,8 @@ TEST(StationHttp, ExpectContinueIsAnsweredBeforeTheBody) {
   net::io_context ioc;
   tcp::socket socket(ioc);
   socket.connect(tcp::endpoint(net::ip::make_address("127.0.0.1"), server.port()));
-  const std::string head = "POST /api/jobs?name=t.off HTTP/1.1\r\nHost: x\r\nContent-Length: " +
-                           std::to_string(mesh.size()) + "\r\nExpect: 100-continue\r\n\r\n";
+  const std::string head = "POST /api/jobs?name=t.off HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Crdbrd-Client: test\r\n"
+                           "Content-Length: " + std::to_string(mesh.size()) + "\r\nExpect: 100-continue\r\n\r\n";
   net::write(socket, net::buffer(head));
   std::string got;
   net::read_until(socket, net::dynamic_buffer(got), "\r\n\r\n");

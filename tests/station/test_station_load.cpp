@@ -28,7 +28,8 @@ TEST(StationLoad, FiftyClientsEveryJobAccountedFor) {
   ASSERT_GT(mesh.str().size(), 1000u);
   const fs::path dir = fs::temp_directory_path() / ("crdbrd_test_station_load_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  crdbrd::station_load::StationProcess station(bin, dir);
+  // Every submission is taken (the queue quota is not what this measures).
+  crdbrd::station_load::StationProcess station(bin, dir, 1, 100, "sim:grbl", {{"limits", {{"queued_jobs", 10000}}}});
   ASSERT_FALSE(station.url().empty()) << station.log();
 
   const auto rep = crdbrd::station_load::run_load(station.port(), 50, 5.0, mesh.str(),

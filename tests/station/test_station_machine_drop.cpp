@@ -16,9 +16,11 @@
 #include <thread>
 
 #include "load_driver.hpp"
+#include "simulator_process.hpp"
 
 namespace fs = std::filesystem;
 using crdbrd::station_load::Client;
+using crdbrd::station_load::Simulator;
 using crdbrd::station_load::StationProcess;
 using nlohmann::json;
 
@@ -27,43 +29,6 @@ namespace {
 using crdbrd::station_load::env_or;
 using crdbrd::station_load::slurp_file;
 using crdbrd::station_load::wait_json;
-
-/// `crdbrd simulate grbl --tcp 0 ...` in a child process; port() once it listens.
-class Simulator {
- public:
-  Simulator(const std::string& bin, const fs::path& log, long drop_after) : log_(log) {
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      const std::string drop = std::to_string(drop_after);
-      ::execl(bin.c_str(), bin.c_str(), "simulate", "grbl", "--profile", "grbl-co2-600", "--tcp", "0", "--drop-after",
-              drop.c_str(), "--time-scale", "40", "--trace", log.parent_path().c_str(), static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-    for (int i = 0; i < 100 && port_ == 0; ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      const std::string text = slurp_file(log_);
-      const std::size_t at = text.find("on 127.0.0.1:");
-      if (at != std::string::npos) port_ = std::atoi(text.c_str() + at + 13);
-    }
-  }
-  ~Simulator() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGINT);
-      int st = 0;
-      ::waitpid(pid_, &st, 0);
-    }
-  }
-  int port() const { return port_; }
-  std::string log() const { return slurp_file(log_); }
-
- private:
-  fs::path log_;
-  pid_t pid_ = -1;
-  int port_ = 0;
-};
 
 }  // namespace
 

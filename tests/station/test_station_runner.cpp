@@ -21,6 +21,7 @@ namespace fs = std::filesystem;
 Config config_in(const fs::path& dir, double time_scale) {
   Config c;
   c.data_dir = (dir / "data").string();
+  c.worker_executable = station_test::crdbrd_bin();
   c.machines.push_back({"laser", "sim:grbl", "grbl-co2-600", time_scale});
   return c;
 }
@@ -77,6 +78,13 @@ TEST(StationRunner, PlansWaitsForTheOperatorThenCutsToDone) {
   EXPECT_EQ(st.machines().at(0).job, 0);
   EXPECT_TRUE(fs::exists(fs::path(ready.job_dir) / "sim-trace-1.png"));
   EXPECT_EQ(st.job_file(id, "sim-trace-1.png"), (fs::path(ready.job_dir) / "sim-trace-1.png").string());
+  // The event of the outcome follows the store's change.
+  EXPECT_TRUE(eventually(
+      [&] {
+        std::lock_guard lock(m);
+        return std::find(job_states.begin(), job_states.end(), "done") != job_states.end();
+      },
+      10));
   st.unsubscribe(sub);
   std::lock_guard lock(m);
   EXPECT_NE(std::find(kinds.begin(), kinds.end(), "progress"), kinds.end());

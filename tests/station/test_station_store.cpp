@@ -1,5 +1,7 @@
-// The job store: its transitions and crash recovery, and kill -9 at random moments: the database
-// opens, every committed job is there, each job's row agrees with its events, nothing is corrupt.
+// The job store: its transitions and crash recovery (a job whose planning was interrupted twice
+// fails instead of being queued again; an older database gets the attempts column), and kill -9
+// at random moments: the database opens, every committed job is there, each job's row agrees
+// with its events, nothing is corrupt.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -11,6 +13,10 @@
 
 #include "crdbrd/station/store.hpp"
 #include "station_support.hpp"
+
+// Only to make a database as an older station made it (the library links SQLite; nothing else
+// in the tests uses it).
+#include <sqlite3.h>
 
 namespace {
 
@@ -63,6 +69,76 @@ TEST(StationStore, TransitionsEventsAndRecovery) {
   EXPECT_EQ(parse_job_state("paused"), JobState::paused);
   EXPECT_FALSE(parse_job_state("bogus"));
   EXPECT_STREQ(job_state_name(JobState::interrupted), "interrupted");
+}
+
+// A job whose planning the station's going away interrupted twice is not queued a third time:
+// it may be what took the station down.
+TEST(StationStore, APlanningJobInterruptedTwiceFailsOnOpen) {
+  station_test::Scratch s;
+  const std::string db = (s.dir() / "station.db").string();
+  std::int64_t once = 0, twice = 0;
+  {
+    Store st(db);
+    Job j;
+    j.name = "elephant.off";
+    j.machine = "laser";
+    once = st.add_job(j).id;
+    twice = st.add_job(j).id;
+    EXPECT_EQ(st.job(once)->attempts, 0);
+    EXPECT_EQ(st.claim_queued()->attempts, 1);
+    EXPECT_EQ(st.claim_queued()->id, twice);
+    // As the recovery of a first crash would: queued again, then claimed once more.
+    ASSERT_TRUE(st.set_state(twice, JobState::queued, "", {JobState::planning}).has_value());
+    const auto again = st.claim_queued();
+    ASSERT_TRUE(again.has_value());
+    EXPECT_EQ(again->id, twice);
+    EXPECT_EQ(again->attempts, 2);
+    EXPECT_EQ(st.events(twice).back().text, "queued -> planning (attempt 2)");
+  }
+  Store st(db);  // as after the second crash
+  EXPECT_EQ(st.recovery().requeued, 1);
+  EXPECT_EQ(st.recovery().failed, 1);
+  EXPECT_EQ(st.job(once)->state, JobState::queued) << "one interruption: queued again";
+  EXPECT_EQ(st.job(once)->attempts, 1);
+  const Job failed = *st.job(twice);
+  EXPECT_EQ(failed.state, JobState::failed);
+  EXPECT_EQ(failed.message, "planning was interrupted twice when the station went away; not tried again: submit it again");
+  EXPECT_EQ(st.events(twice).back().text, "planning -> failed: " + failed.message);
+  EXPECT_EQ(st.claim_queued()->id, once) << "only the other one is planned again";
+  EXPECT_FALSE(st.claim_queued().has_value());
+}
+
+// A database made before the attempts column: opened, the column is added (0 for every job).
+TEST(StationStore, AStoreFromBeforeAttemptsGetsTheColumn) {
+  station_test::Scratch s;
+  const std::string db = (s.dir() / "station.db").string();
+  {
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(db.c_str(), &raw), SQLITE_OK);
+    const char* old_schema =
+        "CREATE TABLE jobs(id INTEGER PRIMARY KEY AUTOINCREMENT, name TEXT NOT NULL, state TEXT NOT NULL,"
+        " source_kind TEXT NOT NULL CHECK(source_kind IN ('mesh','job')), mesh_path TEXT NOT NULL,"
+        " options TEXT NOT NULL, machine TEXT NOT NULL, sheet INTEGER NOT NULL, sheets INTEGER NOT NULL,"
+        " job_dir TEXT NOT NULL, progress REAL NOT NULL, message TEXT NOT NULL,"
+        " created REAL NOT NULL, updated REAL NOT NULL);"
+        "CREATE TABLE events(seq INTEGER PRIMARY KEY AUTOINCREMENT, job_id INTEGER NOT NULL REFERENCES jobs(id),"
+        " time REAL NOT NULL, text TEXT NOT NULL);"
+        "INSERT INTO jobs(name, state, source_kind, mesh_path, options, machine, sheet, sheets, job_dir, progress,"
+        " message, created, updated) VALUES('old.off', 'planning', 'mesh', 'uploads/1.off', '{}', 'laser', 1, 0,"
+        " 'jobs/1', 0, '', 1, 1);";
+    ASSERT_EQ(sqlite3_exec(raw, old_schema, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(raw);
+    sqlite3_close(raw);
+  }
+  Store st(db);
+  EXPECT_EQ(st.integrity_check(), "ok");
+  ASSERT_EQ(st.jobs().size(), 1u);
+  EXPECT_EQ(st.jobs()[0].name, "old.off");
+  EXPECT_EQ(st.jobs()[0].state, JobState::queued) << "planning when it went away, never counted: queued again";
+  EXPECT_EQ(st.recovery().requeued, 1);
+  EXPECT_EQ(st.claim_queued()->attempts, 1);
+  Job j;
+  j.name = "new.off";
+  EXPECT_EQ(st.add_job(j).attempts, 0);
 }
 
 // The life of a job in the child: each step is one transaction.

@@ -1,7 +1,12 @@
 // Submission options: the CLI's long option names, checked and turned into library options.
 #include "job_options.hpp"
 
+#include <cctype>
 #include <cmath>
+#include <iomanip>
+#include <locale>
+#include <regex>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -26,24 +31,57 @@ const std::vector<JobOptionName>& job_option_names() {
 
 namespace {
 
+/// What a client sent, fit to be shown in a message: at most 40 characters, nothing unprintable.
+std::string shown(const std::string& v) {
+  std::string out;
+  for (char c : v.substr(0, 40)) out += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+  return v.size() > 40 ? out + "..." : out;
+}
+
 bool truthy(const std::string& key, const std::string& v) {
   if (v.empty() || v == "1" || v == "true" || v == "yes" || v == "on") return true;
   if (v == "0" || v == "false" || v == "no" || v == "off") return false;
-  throw Error(ExitCode::usage, "option " + key + ": must be true or false, got " + v);
+  throw Error(ExitCode::usage, "option " + key + ": must be true or false, got " + shown(v));
 }
 
-double number(const std::string& key, const std::string& v, double min, bool min_exclusive) {
+std::string format_number(double x) {
+  std::ostringstream s;
+  s << std::setprecision(12) << x;
+  return s.str();
+}
+
+/// A plain decimal number (`12`, `-0.5`, `3e2`; not hex, `inf`, `nan` or spaces) within
+/// [min, max] (min excluded when `min_exclusive`): the unit is named in the message.
+double number(const std::string& key, const std::string& v, double min, double max, const char* unit,
+              bool min_exclusive = false) {
+  static const std::regex plain(R"([+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]{1,3})?)");
   double x = NAN;
-  std::size_t used = 0;
-  try {
-    x = std::stod(v, &used);
-  } catch (...) {
-    used = 0;
+  if (v.size() <= 40 && std::regex_match(v, plain)) {
+    std::istringstream in(v);
+    in.imbue(std::locale::classic());
+    in >> x;
   }
-  if (used != v.size() || !std::isfinite(x) || x < min || (min_exclusive && x == min))
-    throw Error(ExitCode::usage, "option " + key + ": must be a number " + (min_exclusive ? "above " : "of at least ") +
-                                     std::to_string(static_cast<int>(min)) + ", got " + v);
+  const std::string range = (min_exclusive ? "above " + format_number(min) + " and at most " : format_number(min) + " to ") +
+                            format_number(max) + (*unit ? std::string(" ") + unit : "");
+  if (!std::isfinite(x)) throw Error(ExitCode::usage, "option " + key + ": must be a number, " + range + ", got " + shown(v));
+  if (x < min || x > max || (min_exclusive && x == min))
+    throw Error(ExitCode::usage, "option " + key + ": must be " + range + ", got " + shown(v));
   return x;
+}
+
+double whole(const std::string& key, const std::string& v, double min, double max) {
+  const double x = number(key, v, min, max, "");
+  if (x != std::floor(x)) throw Error(ExitCode::usage, "option " + key + ": must be a whole number, got " + shown(v));
+  return x;
+}
+
+/// A text option: printable, at most 200 characters (grid, planes, sheet, rotations).
+const std::string& text(const std::string& key, const std::string& v) {
+  if (v.size() > 200) throw Error(ExitCode::usage, "option " + key + ": at most 200 characters, got " + std::to_string(v.size()));
+  for (char c : v)
+    if (!std::isprint(static_cast<unsigned char>(c)))
+      throw Error(ExitCode::usage, "option " + key + ": only printable characters, got " + shown(v));
+  return v;
 }
 
 const std::set<std::string>& known_options() {
@@ -69,59 +107,63 @@ JobSettings settings_of(const std::map<std::string, std::string>& o) {
     if (!known_options().count(k)) {
       std::string list;
       for (const auto& n : known_options()) list += (list.empty() ? "" : ", ") + n;
-      throw Error(ExitCode::usage, "unknown option " + k + " (known: name, machine, " + list + ")");
+      throw Error(ExitCode::usage, "unknown option " + shown(k) + " (known: name, machine, " + list + ")");
     }
-  if (auto v = get("size")) s.mesh.size_mm = number("size", *v, 0, true);
+  // The ranges are a station's: what a real model on a real machine can need, so that no
+  // option can make planning or layout run away (the worker's limits bound it all the same).
+  if (auto v = get("size")) s.mesh.size_mm = number("size", *v, 1, 5000, "mm");
   if (auto v = get("scale")) {
     if (get("size")) throw Error(ExitCode::usage, "give size or scale, not both");
-    s.mesh.scale = number("scale", *v, 0, true);
+    s.mesh.scale = number("scale", *v, 1e-6, 1e6, "(file units to mm)");
     s.mesh.size_mm = 0;
   }
   PlanOptions& p = s.plan;
   if (auto v = get("planes")) {
     if (get("grid")) throw Error(ExitCode::usage, "give grid or planes, not both");
-    const PlaneSpec spec = parse_plane_spec(*v);
+    const PlaneSpec spec = parse_plane_spec(text("planes", *v));
     p.grid = spec.grid;
     p.quality_planes = spec.quality;
   }
-  if (auto v = get("grid")) p.grid = parse_grid_spec(*v);
-  if (auto v = get("thickness")) p.thickness_mm = number("thickness", *v, 0, true);
-  if (auto v = get("clearance")) p.clearance_mm = number("clearance", *v, -1e9, false);
-  if (auto v = get("min-connection")) p.min_connection_mm = number("min-connection", *v, 0, false);
-  if (auto v = get("gather")) p.gather_mm = number("gather", *v, 0, false);
-  if (auto v = get("beam")) {
-    const double b = number("beam", *v, 1, false);
-    if (b > 64 || b != std::floor(b)) throw Error(ExitCode::usage, "option beam: must be a whole number 1 to 64, got " + *v);
-    p.beam = static_cast<int>(b);
-  }
+  if (auto v = get("grid")) p.grid = parse_grid_spec(text("grid", *v));
+  if (auto v = get("thickness")) p.thickness_mm = number("thickness", *v, 0.1, 50, "mm");
+  if (auto v = get("clearance")) p.clearance_mm = number("clearance", *v, -5, 5, "mm");
+  if (auto v = get("min-connection")) p.min_connection_mm = number("min-connection", *v, 0, 1000, "mm");
+  if (auto v = get("gather")) p.gather_mm = number("gather", *v, 0, 100, "mm");
+  if (auto v = get("beam")) p.beam = static_cast<int>(whole("beam", *v, 1, 64));
   if (auto v = get("clip")) {
     if (*v != "exact" && *v != "half-space")
-      throw Error(ExitCode::usage, "option clip: must be exact or half-space, got " + *v);
+      throw Error(ExitCode::usage, "option clip: must be exact or half-space, got " + shown(*v));
     p.clip = *v == "exact" ? ClipMode::exact : ClipMode::half_space;
   }
   if (auto v = get("no-refill")) p.refill = !truthy("no-refill", *v);
 
   layout::LayoutOptions& l = s.layout;
-  if (auto v = get("sheet")) l.sheet = layout::parse_sheet_size(*v);
-  if (auto v = get("margin")) l.margin_mm = number("margin", *v, 0, false);
-  if (auto v = get("spacing")) l.spacing_mm = number("spacing", *v, 0, false);
+  if (auto v = get("sheet")) {
+    l.sheet = layout::parse_sheet_size(text("sheet", *v));
+    if (l.sheet.width_mm > 3000 || l.sheet.height_mm > 3000)
+      throw Error(ExitCode::usage, "option sheet: a station's sheet is at most 3000 x 3000 mm, got " + shown(*v));
+  }
+  if (auto v = get("margin")) l.margin_mm = number("margin", *v, 0, 200, "mm");
+  if (auto v = get("spacing")) l.spacing_mm = number("spacing", *v, 0, 100, "mm");
+  if (2 * l.margin_mm >= std::min(l.sheet.width_mm, l.sheet.height_mm))
+    throw Error(ExitCode::usage, "option margin: " + format_number(l.margin_mm) + " mm leaves nothing of a " +
+                                     format_number(l.sheet.width_mm) + " x " + format_number(l.sheet.height_mm) + " mm sheet");
   const bool grain = get("grain-lock") && truthy("grain-lock", *get("grain-lock"));
-  l.rotations_deg = layout::parse_rotations(get("rotations") ? *get("rotations") : "4", grain);
+  l.rotations_deg = layout::parse_rotations(get("rotations") ? text("rotations", *get("rotations")) : "4", grain);
+  if (l.rotations_deg.size() > 72)
+    throw Error(ExitCode::usage, "option rotations: a station tries at most 72 rotations (every 5 degrees), got " +
+                                     std::to_string(l.rotations_deg.size()));
   if (auto v = get("no-holes")) l.nest_in_holes = !truthy("no-holes", *v);
-  if (auto v = get("kerf")) l.tile.kerf_mm = number("kerf", *v, 0, false);
-  if (auto v = get("flare")) l.tile.flare_mm = number("flare", *v, 0, false);
+  if (auto v = get("kerf")) l.tile.kerf_mm = number("kerf", *v, 0, 5, "mm");
+  if (auto v = get("flare")) l.tile.flare_mm = number("flare", *v, 0, 20, "mm");
   if (auto v = get("no-labels")) l.tile.labels = !truthy("no-labels", *v);
   if (auto v = get("label-height")) {
-    l.tile.label_height_mm = number("label-height", *v, 0, true);
+    l.tile.label_height_mm = number("label-height", *v, 0.5, 200, "mm");
     l.tile.min_label_height_mm = std::min(l.tile.min_label_height_mm, l.tile.label_height_mm);
   }
   if (auto v = get("fit-test")) l.fit_test = truthy("fit-test", *v);
-  if (auto v = get("nest-time")) l.time_limit_s = number("nest-time", *v, 0, true);
-  if (auto v = get("seed")) {
-    const double x = number("seed", *v, 0, false);
-    if (x != std::floor(x) || x > 4e9) throw Error(ExitCode::usage, "option seed: must be a whole number, got " + *v);
-    l.seed = static_cast<unsigned>(x);
-  }
+  if (auto v = get("nest-time")) l.time_limit_s = number("nest-time", *v, 0, 3600, "s", true);
+  if (auto v = get("seed")) l.seed = static_cast<unsigned>(whole("seed", *v, 0, 4294967295.0));
   return s;
 }
 

@@ -1,5 +1,7 @@
 // The station's machine threads: a job's sheet is cut when the operator starts it.
 #include <algorithm>
+#include <iostream>
+#include <thread>
 
 #include "crdbrd/device/cut_job.hpp"
 #include "crdbrd/device/job_program.hpp"
@@ -58,20 +60,58 @@ void Station::Impl::machine_loop(Machine& m) {
     const bool resume = m.resume;
     m.pending = 0;
     lock.unlock();
-    cut(m, id, resume);
+    try {
+      cut(m, id, resume);
+    } catch (const std::exception& e) {  // the thread goes on whatever failed (the store, memory)
+      fail_cut(m, id, e.what());
+    } catch (...) {
+      fail_cut(m, id, "an unknown exception");
+    }
     lock.lock();
   }
 }
 
+void Station::Impl::fail_cut(Machine& m, std::int64_t id, const std::string& what) {
+  // cut() stops the machine on every path that streams; this is for a failure around it.
+  m.control.abort = true;
+  std::cerr << "crdbrd station: machine " << m.config.name << ", job " << id << ": " << what << "\n";
+  finish(m, id, MachineState::idle, "the cut failed on this side: " + what, [&](Job& k) {
+    k.state = JobState::interrupted;
+    k.message = "the cut failed on the station's side (" + what + "): start resumes it";
+  });
+}
+
 void Station::Impl::finish(Machine& m, std::int64_t id, MachineState machine_state, const std::string& machine_message,
             const std::function<void(Job&)>& change) {
-  const std::optional<Job> done = store->update(id, change, "", {JobState::cutting, JobState::paused});
+  // The machine is free first, so whoever sees the job's outcome in the store sees it free too.
   {
     std::lock_guard lock(mutex);
     m.status.job = 0;
     m.status.progress = 0;
     m.status.state = machine_state;
     m.status.message = machine_message;
+  }
+  // The outcome goes to the store; when the store cannot be written (disk full), it is tried
+  // again for a few seconds, then the job stays `cutting` in the store, which a restart turns
+  // into `interrupted` (resumable).
+  std::optional<Job> done;
+  std::string store_problem;
+  for (int attempt = 0; attempt < 6; ++attempt) {
+    try {
+      done = store->update(id, change, "", {JobState::cutting, JobState::paused});
+      store_problem.clear();
+      break;
+    } catch (const std::exception& e) {
+      store_problem = e.what();
+      if (stopping) break;
+      std::this_thread::sleep_for(std::chrono::seconds(1));
+    }
+  }
+  if (!store_problem.empty()) {
+    std::cerr << "crdbrd station: job " << id << ": the outcome of the cut could not be stored: " << store_problem << "\n";
+    std::lock_guard lock(mutex);
+    m.status.message = "the job store cannot be written (disk full?): restart the station, then resume job " +
+                       std::to_string(id);
   }
   publish_job(done);
   publish_machine(m);
@@ -88,15 +128,18 @@ void Station::Impl::cut(Machine& m, std::int64_t id, bool resume) {
   co.sim_time_scale = m.config.sim_time_scale;
   const int sheets = std::max(1, j.sheets);
   auto last_publish = Clock::now() - std::chrono::seconds(10), last_store = last_publish;
+  bool streamed = false;  // a progress report came: the machine has been sent the program
   auto on_event = [&](const device::CutEvent& e) {
     if (e.kind == device::CutEvent::Kind::log) {
+      const std::string text = scrub_paths(e.text, j);
       try {
-        store->add_event(id, e.text);
+        store->add_event(id, text);
       } catch (...) {
       }
-      publish("log", {{"job", id}, {"machine", m.config.name}, {"text", e.text}});
+      publish("log", {{"job", id}, {"machine", m.config.name}, {"text", text}});
       return;
     }
+    streamed = true;
     const device::Progress& p = e.progress;
     const double fraction = std::clamp((j.sheet - 1 + p.percent / 100) / sheets, 0.0, 1.0);
     {
@@ -134,17 +177,20 @@ void Station::Impl::cut(Machine& m, std::int64_t id, bool resume) {
     if (!resume) device::write_job_programs(j.job_dir, device::find_profile(m.profile), {}, j.sheet);
     r = device::run_cut(co, m.control, on_event);
   } catch (const std::exception& e) {
-    // Nothing moved: the job waits as it was.
+    // run_cut throws only before anything moves: the job waits as it was. Should anything have
+    // been streamed all the same, the job is resumable, never ready again (that would cut the
+    // sheet from its start).
     const auto* err = dynamic_cast<const Error*>(&e);
     const bool device_problem = err && err->code() == ExitCode::device_error;
-    const std::string why = std::string("the cut could not start: ") + e.what();
+    const std::string why = std::string(streamed ? "the cut stopped: " : "the cut could not start: ") +
+                            scrub_paths(e.what(), j);
     finish(m, id, device_problem ? MachineState::offline : MachineState::idle, why, [&](Job& k) {
-      k.state = resume ? JobState::interrupted : JobState::ready;
-      k.message = why;
+      k.state = resume || streamed ? JobState::interrupted : JobState::ready;
+      k.message = why + (resume || streamed ? "; start resumes it" : "");
     });
     return;
   }
-  const std::string what = r.result.message;
+  const std::string what = scrub_paths(r.result.message, j);
   const std::string sheet_text = "sheet " + std::to_string(j.sheet) + " of " + std::to_string(sheets);
   switch (r.result.outcome) {
     case device::StreamOutcome::done:
@@ -189,6 +235,13 @@ void Station::Impl::cut(Machine& m, std::int64_t id, bool resume) {
       finish(m, id, MachineState::offline, what, [&](Job& k) {
         k.state = JobState::interrupted;
         k.message = sheet_text + ": the machine went away (" + what + "): start resumes it";
+      });
+      return;
+    case device::StreamOutcome::host_error:
+      finish(m, id, MachineState::idle, what, [&](Job& k) {
+        k.state = JobState::interrupted;
+        k.message = sheet_text + ": " + what + ". Fix the station's side, then start resumes the cut at contour " +
+                    std::to_string(r.resume_stroke + 1) + " of " + std::to_string(r.strokes_total);
       });
       return;
   }

@@ -60,6 +60,21 @@ std::string replace_all(std::string s, const std::string& what, const std::strin
   return s;
 }
 
+std::string Station::Impl::scrub_paths(std::string text, const Job& job) const {
+  std::error_code ec;
+  const auto forms = [&](const std::string& p) {
+    std::vector<std::string> out;
+    if (p.empty()) return out;
+    out.push_back(fs::absolute(p, ec).lexically_normal().string());
+    out.push_back(p);
+    return out;
+  };
+  for (const std::string& d : forms(job.job_dir)) text = replace_all(replace_all(text, d + "/", ""), d, "the job folder");
+  for (const std::string& u : forms(job.mesh_path)) text = replace_all(text, u, job.name);
+  for (const std::string& d : forms(data_dir.string())) text = replace_all(text, d, "the station's data folder");
+  return text;
+}
+
 void Station::Impl::publish(const std::string& kind, json data) {
   const StationEvent e{kind, std::move(data)};
   std::lock_guard lock(subscribers_mutex);
@@ -110,6 +125,9 @@ Station::Station(Config config) : impl_(std::make_unique<Impl>()) {
   fs::create_directories(s.data_dir / "uploads", ec);
   fs::create_directories(s.data_dir / "jobs", ec);
   if (ec) throw Error(ExitCode::write_failed, s.data_dir.string() + ": cannot create the station's data folder: " + ec.message());
+  // Uploads a crash left half-way (never queued).
+  for (const auto& e : fs::directory_iterator(s.data_dir / "uploads", ec))
+    if (e.path().filename().string().rfind("incoming-", 0) == 0) fs::remove(e.path(), ec);
   s.store = std::make_unique<Store>((s.data_dir / "station.db").string());
   for (const auto& mc : s.config.machines) {
     auto m = std::make_unique<Machine>();
@@ -133,7 +151,27 @@ Station::~Station() { shutdown(); }
 const Config& Station::config() const { return impl_->config; }
 Store& Station::store() { return *impl_->store; }
 
-std::int64_t Station::submit(const Submission& sub) {
+namespace {
+
+/// Bytes in the files under `dir` (links not followed).
+std::uint64_t folder_bytes(const fs::path& dir) {
+  std::uint64_t total = 0;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec), end; it != end;
+       it.increment(ec)) {
+    if (ec) break;
+    if (it->is_regular_file(ec)) total += it->file_size(ec);
+  }
+  return total;
+}
+
+std::string mib(std::uint64_t bytes) { return std::to_string((bytes + (1u << 19)) >> 20) + " MiB"; }
+
+}  // namespace
+
+std::int64_t Station::submit(const Submission& sub) { return submit_job(sub).id; }
+
+Job Station::submit_job(const Submission& sub) {
   Impl& s = *impl_;
   if (s.stopping) throw RequestError(503, "the station is shutting down");
   const std::string name = sanitize_name(sub.name.empty() ? (sub.job_folder ? "job" : "upload.off") : sub.name);
@@ -150,12 +188,29 @@ std::int64_t Station::submit(const Submission& sub) {
   if (sub.body.size() > s.config.limits.upload_bytes)
     throw RequestError(413, "the upload has " + std::to_string(sub.body.size()) + " bytes; this station takes at most " +
                                 std::to_string(s.config.limits.upload_bytes) + " (limits.upload_bytes)");
+  // No machine at the station: the job is planned and laid out for its preview (the dry run).
   std::string machine = sub.machine;
-  if (machine.empty()) {
-    if (s.machines.empty()) throw RequestError(409, "the station has no machines configured");
-    machine = s.machines.front()->config.name;
+  if (machine.empty() && !s.machines.empty()) machine = s.machines.front()->config.name;
+  if (!machine.empty() && !s.machine(machine))
+    throw RequestError(404, "no machine " + sanitize_name(machine) + " at this station");
+  // Quotas: jobs waiting, and the data folder's size (uploads, job folders, the store).
+  {
+    int waiting = 0;
+    for (const Job& j : s.store->jobs())
+      if (j.state != JobState::done && j.state != JobState::failed && j.state != JobState::aborted) ++waiting;
+    if (waiting >= s.config.limits.queued_jobs)
+      throw RequestError(429, "the station has " + std::to_string(waiting) + " unfinished jobs, its limit (limits.queued_jobs); "
+                              "cut or withdraw some first");
+    const std::uint64_t used = folder_bytes(s.data_dir);
+    if (used + sub.body.size() > s.config.limits.data_bytes)
+      throw RequestError(507, "the station's data folder holds " + mib(used) + " of its " + mib(s.config.limits.data_bytes) +
+                              " (limits.data_bytes): remove finished jobs' folders (jobs/ID) or raise the limit");
+    std::error_code ec;
+    const fs::space_info space = fs::space(s.data_dir, ec);
+    if (!ec && space.available < sub.body.size() + (256ull << 20))
+      throw RequestError(507, "the disk of the station's data folder has " + mib(space.available) +
+                              " free: too little to plan a job; free some space");
   }
-  if (!s.machine(machine)) throw RequestError(404, "no machine " + sanitize_name(machine) + " at this station");
   json options = json::object();
   try {
     settings_of(sub.options);
@@ -191,17 +246,11 @@ std::int64_t Station::submit(const Submission& sub) {
       if (!p.empty()) fs::remove(p, ec);
     }
   } cleanup{incoming};
-  MeshReport report;
-  try {
-    if (sub.job_folder) read_job_upload(incoming.string(), name);  // refused here when it is not one
-    else load_mesh(incoming.string(), MeshLoadOptions{}, &report);
-  } catch (const Error& e) {
-    throw RequestError(400, replace_all(e.what(), incoming.string(), name));
-  } catch (const std::bad_alloc&) {
-    throw RequestError(413, name + ": the upload is too large to read");
-  }
-  if (!sub.job_folder && report.file_triangles > s.config.limits.triangles)
-    throw RequestError(413, name + ": the mesh has " + std::to_string(report.file_triangles) +
+  // Read in a worker process: refused here when it is not a mesh (or a finished job).
+  const json checked = s.check_upload(incoming.string(), name, sub.job_folder);
+  const std::uint64_t triangles = checked.value("triangles", std::uint64_t{0});
+  if (!sub.job_folder && triangles > s.config.limits.triangles)
+    throw RequestError(413, name + ": the mesh has " + std::to_string(triangles) +
                                 " triangles; this station takes at most " + std::to_string(s.config.limits.triangles) +
                                 " (limits.triangles)");
   Job job;
@@ -223,7 +272,7 @@ std::int64_t Station::submit(const Submission& sub) {
     ++s.work_generation;
   }
   s.work.notify_all();
-  return added.id;
+  return added;  // as stored: queued (a worker may have taken it already)
 }
 
 Job Station::job(std::int64_t id) const {
@@ -253,6 +302,9 @@ void Station::start(std::int64_t id) {
       throw RequestError(409, "job " + std::to_string(id) + " is " + job_state_name(j.state) +
                                   "; only a ready or an interrupted job can be started");
     m = s.machine(j.machine);
+    if (j.machine.empty())
+      throw RequestError(409, "job " + std::to_string(id) + " was laid out without a machine (the station had none): "
+                              "its preview is there; configure a machine and submit it again to cut it");
     if (!m) throw RequestError(409, "job " + std::to_string(id) + " is for machine " + j.machine + ", which is not configured");
     if (m->status.job != 0 || m->pending != 0)
       throw RequestError(409, "machine " + m->config.name + " is busy with job " + std::to_string(m->status.job));
@@ -288,12 +340,14 @@ void Station::abort(std::int64_t id) {
       s.store->add_event(id, "abort requested");
       return;
     }
-    if (j.state == JobState::planning)
-      throw RequestError(409, "job " + std::to_string(id) + " is being planned; abort it when it is ready");
-    changed = s.store->set_state(id, JobState::aborted, "withdrawn by the operator",
-                                 {JobState::queued, JobState::ready, JobState::interrupted});
+    // A job being planned is withdrawn and its worker process killed (planning.cpp); one that
+    // has just been planned is withdrawn as a ready one.
+    if (j.state == JobState::planning) changed = s.withdraw_planning(id);
     if (!changed)
-      throw RequestError(409, "job " + std::to_string(id) + " is " + job_state_name(j.state) + "; nothing to abort");
+      changed = s.store->set_state(id, JobState::aborted, "withdrawn by the operator",
+                                   {JobState::queued, JobState::ready, JobState::interrupted});
+    if (!changed)
+      throw RequestError(409, "job " + std::to_string(id) + " is " + job_state_name(job(id).state) + "; nothing to abort");
   }
   s.publish_job(changed);
 }
@@ -329,6 +383,7 @@ void Station::shutdown() {
     if (s.shut) return;
     s.shut = true;
     s.stopping = true;
+    s.stop_planning();  // the planning workers are killed; their jobs go back to the queue
     for (auto& m : s.machines)
       if (m->status.job != 0) {
         m->control.hold = true;  // decelerate along the path first

@@ -36,6 +36,8 @@ std::string replace_all(std::string s, const std::string& what, const std::strin
 /// How often an offline machine is tried again.
 constexpr std::chrono::seconds kReconnectInterval{3};
 
+class WorkerProcess;
+
 struct Machine {
   MachineConfig config;
   std::string profile;
@@ -75,14 +77,26 @@ struct Station::Impl {
   /// The machine cutting job `id` (under `mutex`).
   Machine* machine_of(std::int64_t id) const;
 
-  // ---- planning (planning.cpp) ----
+  // ---- planning (planning.cpp): each job in a worker process of its own ----
+  /// A job being planned and its worker (in `planning_runs` under `mutex`, so abort and shutdown
+  /// can end it; withdrawn: the operator's abort, which wrote the job's state).
+  struct PlanningRun {
+    std::int64_t job = 0;
+    WorkerProcess* process = nullptr;
+    bool withdrawn = false;
+  };
+  std::vector<PlanningRun*> planning_runs;
   void worker_loop();
-  /// The job folder is written: program every sheet for the job's machine, and the job is ready
-  /// (waiting for the operator's start). The message: `what` + "K sheet(s)" + `sheet` + the machine.
-  void program_and_wait(const Job& j, const layout::Layout& lay, const std::string& what, const std::string& sheet);
-  /// A finished job (source "job"): rendered into its folder and programmed for the machine.
-  void prepare_job(const Job& j);
-  void plan_job(const Job& j);
+  /// Prepares a claimed job in a `crdbrd station-worker` process (worker.hpp) within
+  /// limits.plan_seconds and limits.plan_memory_bytes; the job becomes ready, failed (with the
+  /// reason), or queued again when the station stops meanwhile.
+  void plan_in_worker(const Job& j);
+  /// The operator's abort of a planning job (under `mutex`): aborted, its worker killed; nothing
+  /// when it is not planning (any more).
+  std::optional<Job> withdraw_planning(std::int64_t id);
+  /// The shutdown (under `mutex`, `stopping` set): every worker killed; their threads queue the
+  /// jobs again.
+  void stop_planning();
 
   // ---- cutting (machines.cpp) ----
   /// Whether the machine's device opens now (a simulator always does); `why` says what failed.
@@ -92,6 +106,16 @@ struct Station::Impl {
   void finish(Machine& m, std::int64_t id, MachineState machine_state, const std::string& machine_message,
               const std::function<void(Job&)>& change);
   void cut(Machine& m, std::int64_t id, bool resume);
+  /// A cut that failed around run_cut (the store, an exception): the job becomes interrupted.
+  void fail_cut(Machine& m, std::int64_t id, const std::string& what);
+  /// `text` without the server's paths: the job folder, the upload and the data folder are
+  /// named, not shown (messages and events reach every client).
+  std::string scrub_paths(std::string text, const Job& job) const;
+  /// The program a worker process runs: config.worker_executable, else this one.
+  std::string worker_program() const;
+  /// Reads an upload in a worker process (upload_check.cpp): {"triangles": N} for a mesh,
+  /// {"pieces": N} for a finished job; RequestError 400 / 413 with the reader's reason.
+  nlohmann::json check_upload(const std::string& file, const std::string& name, bool job_folder) const;
   /// Pause (feed hold) or resume the cut of job `id`.
   void hold(std::int64_t id, bool on);
 };

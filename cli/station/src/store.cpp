@@ -65,7 +65,7 @@ class Stmt {
 
 constexpr const char* kJobColumns =
     "id, name, state, source_kind, mesh_path, options, machine, sheet, sheets, job_dir, progress, message, created, "
-    "updated";
+    "updated, attempts";
 
 Job job_of(const Stmt& s) {
   Job j;
@@ -83,6 +83,7 @@ Job job_of(const Stmt& s) {
   j.message = s.text(11);
   j.created = s.real(12);
   j.updated = s.real(13);
+  j.attempts = static_cast<int>(s.integer(14));
   return j;
 }
 
@@ -137,6 +138,22 @@ struct Store::Impl {
     }
   }
 
+  /// A transaction whose commit does not wait for the disk (WAL with synchronous=NORMAL): it
+  /// survives a crash of the station, not a power cut; the next ordinary commit makes it durable.
+  /// For what is written from a cut's own thread (progress, log lines): a slow fsync there would
+  /// stop the machine's stream.
+  template <class F>
+  void light_transaction(F&& body) const {
+    exec("PRAGMA synchronous=NORMAL");
+    try {
+      transaction(body);
+    } catch (...) {
+      sqlite3_exec(db, "PRAGMA synchronous=FULL", nullptr, nullptr, nullptr);
+      throw;
+    }
+    exec("PRAGMA synchronous=FULL");
+  }
+
   std::optional<Job> load(std::int64_t id) const {
     Stmt s(db, (std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?").c_str());
     s.bind(1, id);
@@ -144,19 +161,19 @@ struct Store::Impl {
     return job_of(s);
   }
 
-  /// Binds name .. updated as parameters 1..12, in the order both the INSERT and the UPDATE use.
+  /// Binds name .. attempts as parameters 1..13, in the order both the INSERT and the UPDATE use.
   static void bind_fields(Stmt& s, const Job& j) {
     s.bind(1, j.name).bind(2, std::string(job_state_name(j.state))).bind(3, j.source_kind).bind(4, j.mesh_path);
     s.bind(5, j.options_json).bind(6, j.machine).bind(7, j.sheet).bind(8, j.sheets).bind(9, j.job_dir);
-    s.bind(10, j.progress).bind(11, j.message).bind(12, j.updated);
+    s.bind(10, j.progress).bind(11, j.message).bind(12, j.updated).bind(13, j.attempts);
   }
 
   void save(const Job& j) const {
     Stmt s(db,
            "UPDATE jobs SET name=?, state=?, source_kind=?, mesh_path=?, options=?, machine=?, sheet=?, sheets=?, "
-           "job_dir=?, progress=?, message=?, updated=? WHERE id=?");
+           "job_dir=?, progress=?, message=?, updated=?, attempts=? WHERE id=?");
     bind_fields(s, j);
-    s.bind(13, j.id);
+    s.bind(14, j.id);
     s.step();
   }
 
@@ -187,28 +204,45 @@ Store::Store(const std::string& path) : impl_(std::make_unique<Impl>()) {
           " source_kind TEXT NOT NULL CHECK(source_kind IN ('mesh','job')), mesh_path TEXT NOT NULL,"
           " options TEXT NOT NULL, machine TEXT NOT NULL, sheet INTEGER NOT NULL, sheets INTEGER NOT NULL,"
           " job_dir TEXT NOT NULL, progress REAL NOT NULL, message TEXT NOT NULL,"
-          " created REAL NOT NULL, updated REAL NOT NULL)");
+          " created REAL NOT NULL, updated REAL NOT NULL, attempts INTEGER NOT NULL DEFAULT 0)");
+      // A store from before the attempts column.
+      bool has_attempts = false;
+      {
+        Stmt s(impl_->db, "PRAGMA table_info(jobs)");
+        while (s.step()) has_attempts = has_attempts || s.text(1) == "attempts";
+      }
+      if (!has_attempts) impl_->exec("ALTER TABLE jobs ADD COLUMN attempts INTEGER NOT NULL DEFAULT 0");
       impl_->exec(
           "CREATE TABLE IF NOT EXISTS events("
           " seq INTEGER PRIMARY KEY AUTOINCREMENT, job_id INTEGER NOT NULL REFERENCES jobs(id),"
           " time REAL NOT NULL, text TEXT NOT NULL)");
       impl_->exec("CREATE INDEX IF NOT EXISTS events_by_job ON events(job_id)");
-      // Crash recovery: what was running when the station went away.
-      std::vector<std::pair<std::int64_t, JobState>> fix;
+      // Crash recovery: what was running when the station went away. A job whose planning was
+      // interrupted that way kAttemptsOnRestart times is not queued a third time.
+      std::vector<std::int64_t> fix;
       {
-        Stmt s(impl_->db, "SELECT id, state FROM jobs WHERE state IN ('planning', 'cutting', 'paused')");
-        while (s.step()) fix.emplace_back(s.integer(0), s.text(1) == "planning" ? JobState::queued : JobState::interrupted);
+        Stmt s(impl_->db, "SELECT id FROM jobs WHERE state IN ('planning', 'cutting', 'paused')");
+        while (s.step()) fix.push_back(s.integer(0));
       }
-      for (const auto& [id, to] : fix) {
+      for (const std::int64_t id : fix) {
         Job j = *impl_->load(id);
         const std::string was = job_state_name(j.state);
-        j.state = to;
+        if (j.state != JobState::planning) {
+          j.state = JobState::interrupted;
+          j.message = "the station went away during the cut: resume it with start";
+          ++impl_->recovery.interrupted;
+        } else if (j.attempts >= kAttemptsOnRestart) {
+          j.state = JobState::failed;
+          j.message = "planning was interrupted twice when the station went away; not tried again: submit it again";
+          ++impl_->recovery.failed;
+        } else {
+          j.state = JobState::queued;
+          j.message = "the station restarted during planning: queued again";
+          ++impl_->recovery.requeued;
+        }
         j.updated = now_s();
-        j.message = to == JobState::queued ? "the station restarted during planning: queued again"
-                                           : "the station went away during the cut: resume it with start";
         impl_->save(j);
-        impl_->event(id, was + " -> " + job_state_name(to) + ": " + j.message);
-        (to == JobState::queued ? impl_->recovery.requeued : impl_->recovery.interrupted)++;
+        impl_->event(id, was + " -> " + job_state_name(j.state) + ": " + j.message);
       }
     });
   } catch (...) {
@@ -227,9 +261,9 @@ Job Store::add_job(Job job, const std::function<void(Job&)>& place) {
     job.created = job.updated = now_s();
     Stmt s(impl_->db,
            "INSERT INTO jobs(name, state, source_kind, mesh_path, options, machine, sheet, sheets, job_dir, progress,"
-           " message, updated, created) VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?)");
+           " message, updated, attempts, created) VALUES(?,?,?,?,?,?,?,?,?,?,?,?,?,?)");
     Impl::bind_fields(s, job);
-    s.bind(13, job.created);
+    s.bind(14, job.created);
     s.step();
     job.id = sqlite3_last_insert_rowid(impl_->db);
     if (place) {
@@ -287,7 +321,7 @@ std::optional<Job> Store::update(std::int64_t id, const std::function<void(Job&)
 
 void Store::set_progress(std::int64_t id, double fraction) {
   std::lock_guard lock(impl_->mutex);
-  impl_->transaction([&] {
+  impl_->light_transaction([&] {
     Stmt s(impl_->db, "UPDATE jobs SET progress=?, updated=? WHERE id=?");
     s.bind(1, fraction).bind(2, now_s()).bind(3, id);
     s.step();
@@ -307,15 +341,17 @@ std::optional<Job> Store::claim_queued() {
     j.state = JobState::planning;
     j.message = "";
     j.updated = now_s();
+    ++j.attempts;
     impl_->save(j);
-    impl_->event(id, "queued -> planning");
+    impl_->event(id, j.attempts > 1 ? "queued -> planning (attempt " + std::to_string(j.attempts) + ")"
+                                    : std::string("queued -> planning"));
     return j;
   });
 }
 
 void Store::add_event(std::int64_t id, const std::string& text) {
   std::lock_guard lock(impl_->mutex);
-  impl_->transaction([&] { impl_->event(id, text); });
+  impl_->light_transaction([&] { impl_->event(id, text); });
 }
 
 std::vector<JobEvent> Store::events(std::int64_t id) const {

@@ -1,23 +1,28 @@
 // Drives the station's operator page in a real browser (Debian's chromium, headless, through
 // playwright-core) the way an operator would: open the page, wait for the job to be ready, click
-// its Start button, watch the live progress until the cut is done, take screenshots.
+// its Start button, watch the live progress, then either wait until the cut is done or pause,
+// resume and abort it with the page's buttons; take screenshots.
 //
 //   node operator_page.mjs --url http://127.0.0.1:PORT/ --job ID --out DIR [--token TOKEN]
-//                          [--timeout-s 120]   (a station that requires its token: --token)
+//                          [--steps pause,resume,abort] [--timeout-s 120]
+//   (a station that requires its token: --token; --steps: the buttons clicked after the cut has
+//   started, each waiting for its state: paused, cutting, aborted; without it: wait for done)
 //
-// What it relies on in the page (cli/station/src/page.cpp): the queue is the table #jobs, a job's
-// row has its id in the first cell and its state in td.state; its buttons carry data-job and
+// What it relies on in the page (cli/station/web/): the queue is the table #jobs, a job's row has
+// its id in the first cell and its state in td.state; its buttons carry data-job and
 // data-action="start|pause|resume|abort" (start asks for confirmation: accepted here, as the
-// operator would); the machines are rows of #machines, each with a <canvas> for the cut path.
+// operator would); the machines are rows of #machines (state in the second cell), each with a
+// <canvas> for the cut path.
 //
-// Prints one JSON line: {ok, states: [...], screenshots: [...], progress_seen, console_errors}.
-// Exit code 0 when the job reached "done" after the click, 1 otherwise.
+// Prints one JSON line: {ok, states: [...], machine_states: [...], screenshots: [...],
+// progress_seen, console_errors}. Exit code 0 when the job reached "done" (or, with --steps
+// ending in abort, "aborted") through the clicks, 1 otherwise.
 import { chromium } from 'playwright-core';
 import fs from 'node:fs';
 import path from 'node:path';
 
 function args(argv) {
-  const a = { timeout: 120 };
+  const a = { timeout: 120, steps: [] };
   for (let i = 2; i < argv.length; i++) {
     const k = argv[i], v = argv[i + 1];
     if (k === '--url') a.url = v, i++;
@@ -25,19 +30,23 @@ function args(argv) {
     else if (k === '--out') a.out = v, i++;
     else if (k === '--token') a.token = v, i++;
     else if (k === '--timeout-s') a.timeout = Number(v), i++;
+    else if (k === '--steps') a.steps = v.split(',').filter((x) => x), i++;
     else throw new Error(`unknown argument ${k}`);
   }
-  if (!a.url || !a.job || !a.out) throw new Error('usage: --url URL --job ID --out DIR [--token T]');
+  if (!a.url || !a.job || !a.out) throw new Error('usage: --url URL --job ID --out DIR [--token T] [--steps pause,resume,abort]');
+  for (const s of a.steps) if (!(s in STEP_STATE)) throw new Error(`--steps: unknown step ${s} (pause, resume, abort)`);
   return a;
 }
 
+// The state each step's button leads to.
+const STEP_STATE = { pause: 'paused', resume: 'cutting', abort: 'aborted' };
 const a = args(process.argv);
 fs.mkdirSync(a.out, { recursive: true });
-const result = { ok: false, states: [], screenshots: [], progress_seen: false, console_errors: [] };
+const result = { ok: false, states: [], machine_states: [], screenshots: [], progress_seen: false, console_errors: [] };
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
   headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage'],
+  args: ['--no-sandbox', '--disable-gpu', '--disable-dev-shm-usage', '--disable-background-networking'],
 });
 try {
   const page = await browser.newPage({ viewport: { width: 1280, height: 900 } });
@@ -64,12 +73,30 @@ try {
     const text = await job.first().locator('td.state').evaluate((td) => td.firstChild ? td.firstChild.textContent : '');
     return text.trim();
   };
-  const note = (s) => { if (s && result.states[result.states.length - 1] !== s) result.states.push(s); };
+  const machineState = async () => {
+    const cell = page.locator('#machines tbody tr td:nth-child(2)').first();
+    return (await cell.count()) ? (await cell.textContent()).trim() : null;
+  };
+  const note = async (s) => {
+    if (s && result.states[result.states.length - 1] !== s) result.states.push(s);
+    const m = await machineState();
+    if (m && result.machine_states[result.machine_states.length - 1] !== m) result.machine_states.push(m);
+  };
+  // Waits until the job is in `want` (or over: done, failed, aborted, interrupted); returns the state.
+  const until = async (want) => {
+    while (Date.now() < deadline) {
+      const s = await state();
+      await note(s);
+      if (s === want || ['done', 'failed', 'aborted', 'interrupted'].includes(s)) return s;
+      await page.waitForTimeout(100);
+    }
+    return null;
+  };
   // The machines are listed, the job shows up and becomes ready (it must not start by itself).
   await page.locator('#machines tbody tr').first().waitFor({ timeout: a.timeout * 1000 });
   while (Date.now() < deadline) {
     const s = await state();
-    note(s);
+    await note(s);
     if (s === 'ready') break;
     if (s === 'failed') throw new Error('job failed before start');
     await page.waitForTimeout(200);
@@ -78,7 +105,7 @@ try {
   await page.locator(`button[data-job="${a.job}"][data-action="start"]`).click();
   while (Date.now() < deadline) {
     const s = await state();
-    note(s);
+    await note(s);
     if (s === 'cutting' && !result.progress_seen) {
       // Live progress: the machine's progress bar moves and its canvas shows the cut path so far.
       await page.waitForTimeout(1500);
@@ -93,12 +120,27 @@ try {
         return bars.some((v) => v > 0) && drawn;
       });
       await shot('2-cutting.png');
+      if (a.steps.length) break;
     }
     if (['done', 'failed', 'aborted', 'interrupted'].includes(s)) break;
     await page.waitForTimeout(200);
   }
-  await shot('3-end.png');
-  result.ok = result.states[result.states.length - 1] === 'done';
+  // The operator's buttons during the cut, each waiting for the state it leads to.
+  let expected = 'done';
+  for (const [i, step] of a.steps.entries()) {
+    expected = STEP_STATE[step];
+    await page.locator(`button[data-job="${a.job}"][data-action="${step}"]`).click();
+    const s = await until(expected);
+    if (s !== expected) throw new Error(`after ${step}: job ${s}, expected ${expected}`);
+    await shot(`${3 + i}-${step}.png`);
+  }
+  if (expected === 'aborted') {
+    // The machine stops and is idle again.
+    for (let t = 0; t < 100 && (await machineState()) !== 'idle'; t++) await page.waitForTimeout(100);
+    await note(await state());
+  }
+  await shot(`${3 + a.steps.length}-end.png`);
+  result.ok = result.states[result.states.length - 1] === expected;
 } catch (e) {
   result.error = String(e);
 } finally {

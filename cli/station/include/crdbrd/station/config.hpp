@@ -34,8 +34,12 @@ struct Config {
   /// header: the station's LAN name, e.g. "workshop.local". Others are refused (DNS rebinding).
   std::vector<std::string> hosts;
   Limits limits;
-  int workers = 1;              ///< planning threads
+  int workers = 1;              ///< jobs planned at once, each in a worker process
   bool require_token = false;   ///< also require the token on a loopback address
+  /// The program run as each job's planning worker (`PROGRAM station-worker`, worker.hpp). Not
+  /// read from the config file; empty: this very program (/proc/self/exe). Tests that run a
+  /// Station inside their own binary set it to the crdbrd program.
+  std::string worker_executable;
 
   std::string host() const;      ///< of listen
   unsigned short port() const;   ///< of listen

@@ -72,8 +72,12 @@ const std::vector<JobOptionName>& job_option_names();
 /// '_'), no leading dots, at most 100 characters; "upload" when nothing is left.
 std::string sanitize_name(const std::string& name);
 
-/// The token in DATA_DIR/token, made on first use (32 random bytes, hex, mode 0600).
+/// The token in DATA_DIR/token, made on first use (32 bytes from getrandom, 64 hex digits, mode
+/// 0600). Throws crdbrd::Error (file_unreadable) for a token file that is a symbolic link, not a
+/// regular file, another user's, or weak (weak_token), with the fix: delete it.
 std::string load_or_create_token(const std::string& data_dir);
+/// Fewer than 32 hex digits (128 bits), anything but hex digits, or fewer than 8 distinct digits.
+bool weak_token(const std::string& token);
 
 class Station {
  public:
@@ -87,9 +91,13 @@ class Station {
   const Config& config() const;
   Store& store();
 
-  /// Stores the upload and queues the job; returns its id. Throws RequestError: 400 (bad name,
-  /// options or mesh), 404 (no such machine), 413 (over limits.upload_bytes or limits.triangles).
-  std::int64_t submit(const Submission& submission);
+  /// Stores the upload and queues the job; returns it as stored (state queued). Throws
+  /// RequestError: 400 (bad name, options or mesh), 404 (no such machine), 413 (over
+  /// limits.upload_bytes or limits.triangles), 429 (limits.queued_jobs unfinished jobs), 507 (the
+  /// data folder over limits.data_bytes, or its disk nearly full). A station without machines
+  /// plans and lays out the job for its preview; it cannot be started.
+  Job submit_job(const Submission& submission);
+  std::int64_t submit(const Submission& submission);  ///< submit_job's id
 
   Job job(std::int64_t id) const;  ///< RequestError 404
   std::vector<Job> jobs() const;
@@ -97,7 +105,8 @@ class Station {
 
   /// The operator's controls. start: a ready job cuts its next sheet; an interrupted one resumes
   /// where it stopped. pause/resume: feed hold and back. abort: the machine stops with the beam
-  /// off (a job that is not cutting is withdrawn). RequestError 404 / 409 when not possible now.
+  /// off (a job that is not cutting is withdrawn; one being planned has its worker killed).
+  /// RequestError 404 / 409 when not possible now.
   void start(std::int64_t id);
   void pause(std::int64_t id);
   void resume(std::int64_t id);

@@ -2,7 +2,8 @@
 /// \file store.hpp
 /// The station's persistent job queue: one SQLite database (WAL, synchronous=FULL) with a table of
 /// jobs and an append-only table of events. Every change of a job is one transaction, so a killed
-/// station leaves every job either before or after a change, never in between. Thread-safe.
+/// station leaves every job either before or after a change, never in between (progress and
+/// events other than state changes: see set_progress). Thread-safe.
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -32,6 +33,7 @@ struct Job {
   double progress = 0;           ///< 0..1 of the whole job
   std::string message;
   double created = 0, updated = 0;  ///< Unix time, seconds
+  int attempts = 0;              ///< times planning began (claim_queued); a shutdown gives one back
 };
 
 struct JobEvent {
@@ -44,12 +46,19 @@ struct JobEvent {
 struct Recovery {
   int requeued = 0;     ///< planning → queued
   int interrupted = 0;  ///< cutting/paused → interrupted
+  int failed = 0;       ///< planning → failed: planning had begun twice (kAttemptsOnRestart), not tried again
 };
+
+/// A job found planning on open has been interrupted this many times by the station going away
+/// (a crash, a kill, a power cut); from then on it fails instead of being queued again.
+constexpr int kAttemptsOnRestart = 2;
 
 class Store {
  public:
   /// Opens (creates) the database and repairs what a crash left: planning jobs go back to the
-  /// queue, cutting and paused jobs become interrupted. Throws crdbrd::Error when it cannot.
+  /// queue (those whose planning had begun kAttemptsOnRestart times fail: the job itself may be
+  /// what took the station down), cutting and paused jobs become interrupted. A database made
+  /// before the `attempts` column gets it. Throws crdbrd::Error when it cannot.
   explicit Store(const std::string& path);
   ~Store();
   Store(const Store&) = delete;
@@ -74,8 +83,12 @@ class Store {
   /// in another state).
   std::optional<Job> update(std::int64_t id, const std::function<void(Job&)>& change, const std::string& event,
               const std::vector<JobState>& from = {});
+  /// set_progress and add_event commit without waiting for the disk (a cut's thread writes
+  /// them, and a slow fsync there would starve the machine): they survive a crash or kill of the
+  /// station, not a power cut; the next state change makes them durable.
   void set_progress(std::int64_t id, double fraction);
-  /// Atomically takes the oldest queued job and makes it planning; returns it as written.
+  /// Atomically takes the oldest queued job and makes it planning (one more attempt); returns it
+  /// as written.
   std::optional<Job> claim_queued();
   void add_event(std::int64_t id, const std::string& text);
   std::vector<JobEvent> events(std::int64_t id) const;

@@ -1,36 +1,7 @@
-// The operator's page served at /: machines, the queue, each job's previews, start/pause/resume/
-// abort, live progress and the head's path from /api/events. Plain HTML and JavaScript, no
-// external resources.
-namespace crdbrd::station {
-extern const char* const kStationPage;
-const char* const kStationPage = R"HTML(<!doctype html>
-<html lang="en"><head><meta charset="utf-8"><title>crdbrd station</title>
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<style>
-body{font:15px system-ui,sans-serif;margin:1.5em;color:#222;background:#faf8f4}
-h1{font-size:1.4em;margin:0 0 .6em} h2{font-size:1.1em;margin:1.4em 0 .5em}
-table{border-collapse:collapse;width:100%;background:#fff} th,td{border-bottom:1px solid #ddd;padding:.35em .5em;text-align:left;vertical-align:top}
-th{background:#eee9e0} .state{font-weight:600} .msg{color:#555;font-size:.9em;max-width:40em}
-button{margin:0 .2em .2em 0;padding:.25em .8em;cursor:pointer} button.start{background:#2a7d2a;color:#fff;border:1px solid #1d5c1d}
-button.abort{background:#b22;color:#fff;border:1px solid #811}
-progress{width:10em} img.thumb{max-height:70px;border:1px solid #ccc;background:#fff}
-canvas{border:1px solid #ccc;background:#fff} #status{color:#777;font-size:.9em}
-form{background:#fff;padding:.6em;border:1px solid #ddd} form label{margin-right:1em}
-</style></head><body>
-<h1>crdbrd station <span id="status">connecting…</span></h1>
-<h2>Machines</h2>
-<table id="machines"><thead><tr><th>name</th><th>state</th><th>job</th><th>progress</th><th>device / profile</th><th>head</th></tr></thead><tbody></tbody></table>
-<h2>Submit a mesh</h2>
-<form id="submit">
-<label>mesh <input type="file" id="mesh" accept=".off,.stl,.obj,.ply" required></label>
-<label>grid <input id="grid" value="4" size="6"></label>
-<label>sheet <input id="sheet" value="600x400" size="9"></label>
-<label>machine <select id="machine"></select></label>
-<button type="submit">submit</button> <span id="submitmsg" class="msg"></span>
-</form>
-<h2>Queue</h2>
-<table id="jobs"><thead><tr><th>#</th><th>name</th><th>state</th><th>progress</th><th>machine / sheet</th><th>files</th><th>actions</th></tr></thead><tbody></tbody></table>
-<script>
+// The operator's page (index.html): machines, the queue, each job's previews, start/pause/resume/
+// abort, live progress and the head's path from /api/events. Plain JavaScript, no external
+// resources. Every request carries X-Crdbrd-Client: the station refuses a request that changes
+// something without it (a page of another site cannot send it), and the token when there is one.
 "use strict";
 const jobs = new Map(), machines = new Map(), paths = new Map();
 // A station that requires its token is opened as /?token=TOKEN: the page keeps it for this tab,
@@ -38,7 +9,8 @@ const jobs = new Map(), machines = new Map(), paths = new Map();
 const params = new URLSearchParams(location.search);
 if (params.has("token")) { sessionStorage.setItem("crdbrd-token", params.get("token")); history.replaceState(null, "", location.pathname); }
 const token = sessionStorage.getItem("crdbrd-token") || "";
-const headers = token ? {Authorization: "Bearer " + token} : {};
+// X-Crdbrd-Client on every request (the station requires it on each one that changes something).
+const headers = token ? {"X-Crdbrd-Client": "page", Authorization: "Bearer " + token} : {"X-Crdbrd-Client": "page"};
 const withToken = url => token ? url + (url.includes("?") ? "&" : "?") + "token=" + encodeURIComponent(token) : url;
 const esc = s => String(s).replace(/[&<>"']/g, c => ({"&":"&amp;","<":"&lt;",">":"&gt;",'"':"&quot;","'":"&#39;"}[c]));
 async function api(method, url, body) {
@@ -221,6 +193,3 @@ document.getElementById("submit").addEventListener("submit", async ev => {
   catch (e) { msg.textContent = e.message; }
 });
 load().then(events);
-</script></body></html>
-)HTML";
-}  // namespace crdbrd::station
