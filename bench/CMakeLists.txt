@@ -42,11 +42,18 @@ target_link_libraries(crdbrd_bench_quality PRIVATE crdbrd::planner)
 target_compile_definitions(crdbrd_bench_quality PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
 crdbrd_warnings(crdbrd_bench_quality)
 
-# The station under load: 50 clients against `crdbrd station` (child process) on loopback.
-add_executable(crdbrd_bench_station_load bench_station_load.cpp)
-target_include_directories(crdbrd_bench_station_load PRIVATE ${CMAKE_SOURCE_DIR}/tests/station)
-target_link_libraries(crdbrd_bench_station_load PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
-target_compile_definitions(crdbrd_bench_station_load PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}"
-                           CRDBRD_BIN="$<TARGET_FILE:crdbrd>")
-add_dependencies(crdbrd_bench_station_load crdbrd)
-crdbrd_warnings(crdbrd_bench_station_load)
+# The station's benchmarks: `crdbrd station` as a child process, clients on loopback
+# (tests/station/load_driver.hpp: POSIX sockets, not the server's code).
+function(crdbrd_station_bench name source)
+  add_executable(${name} ${source})
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests/station)
+  target_link_libraries(${name} PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
+  target_compile_definitions(${name} PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}" CRDBRD_BIN="$<TARGET_FILE:crdbrd>")
+  add_dependencies(${name} crdbrd)
+  crdbrd_warnings(${name})
+endfunction()
+# Under load: 50 clients submitting and polling.
+crdbrd_station_bench(crdbrd_bench_station_load bench_station_load.cpp)
+# Planning cannot hurt cutting: a laser cutting and clients polling while a planning job runs away
+# in its worker process, against the same with no planning (issue 15).
+crdbrd_station_bench(crdbrd_bench_station_runaway bench_station_runaway.cpp)

@@ -35,7 +35,8 @@ int main(int argc, char** argv) {
   mesh << in.rdbuf();
   const fs::path dir = fs::temp_directory_path() / ("crdbrd_station_load_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  crdbrd::station_load::StationProcess station(CRDBRD_BIN, dir, workers);
+  crdbrd::station_load::StationProcess station(CRDBRD_BIN, dir, workers, 100, "sim:grbl",
+                                               {{"limits", {{"queued_jobs", 1000000}}}});
   if (station.url().empty()) {
     std::fprintf(stderr, "the station did not start:\n%s\n", station.log().c_str());
     return 1;
