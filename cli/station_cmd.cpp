@@ -74,7 +74,7 @@ int run_station(const std::string& config_path) {
                   rec.requeued, rec.interrupted, rec.failed);
     station::HttpServer server(st, station::http_options(config));
     std::printf("station     %s (data in %s, %zu machine(s))\n", server.url().c_str(),
-                std::filesystem::absolute(config.data_dir).string().c_str(), config.machines.size());
+                std::filesystem::absolute(config.data_dir).lexically_normal().string().c_str(), config.machines.size());
     if (defaults)
       std::printf("machine     simulated-laser: a simulated GRBL laser (sim:grbl, 10x speed), nothing is cut;\n"
                   "            give --config station.json for real machines (docs/station.md)\n");
