@@ -28,8 +28,6 @@ std::string bounded(std::string s) {
   return s;
 }
 
-std::string mib(std::uint64_t bytes) { return std::to_string(bytes >> 20) + " MiB"; }
-
 /// What the child said and how it ended, as planning.cpp sees it.
 struct Watched {
   std::optional<nlohmann::json> result;  // {"pieces", "sheets", "message"}
@@ -145,6 +143,18 @@ void Station::Impl::stop_planning() {
   for (PlanningRun* run : planning_runs) run->process->kill();
 }
 
+std::unique_ptr<WorkerProcess> Station::Impl::start_worker(const PlanRequest& request) const {
+  const std::string program = config.worker_executable.empty() ? "/proc/self/exe" : config.worker_executable;
+  // argv[0] names the program as `ps` should show it, /proc/self/exe resolved.
+  std::error_code ec;
+  const fs::path shown = program == "/proc/self/exe" ? fs::read_symlink(program, ec) : fs::path(program);
+  return std::make_unique<WorkerProcess>(
+      program,
+      std::vector<std::string>{shown.empty() ? program : shown.string(), "station-worker", "--station-pid",
+                               std::to_string(::getpid())},
+      plan_request_to_json(request).dump());
+}
+
 void Station::Impl::plan_in_worker(const Job& j) {
   const double budget_s = config.limits.plan_seconds;
   const std::uint64_t memory = config.limits.plan_memory_bytes;
@@ -169,21 +179,13 @@ void Station::Impl::plan_in_worker(const Job& j) {
     req.profile = m->profile;
   }
 
-  const std::string program = worker_program();
   const auto t0 = Clock::now();
   const auto deadline = t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(budget_s));
   std::unique_ptr<WorkerProcess> child;
   try {
-    // argv[0] names the program as `ps` should show it, /proc/self/exe resolved.
-    std::error_code ec;
-    const fs::path shown = program == "/proc/self/exe" ? fs::read_symlink(program, ec) : fs::path(program);
-    child = std::make_unique<WorkerProcess>(
-        program,
-        std::vector<std::string>{shown.empty() ? program : shown.string(), "station-worker", "--station-pid",
-                                 std::to_string(::getpid())},
-        plan_request_to_json(req).dump());
+    child = start_worker(req);
   } catch (const std::exception& e) {
-    std::cerr << "crdbrd station: job " << j.id << ": " << e.what() << " (program " << program << ")\n";
+    std::cerr << "crdbrd station: job " << j.id << ": " << e.what() << "\n";
     return fail(std::string(e.what()) + "; the job was not planned: submit it again when the station is fixed");
   }
   PlanningRun run{j.id, child.get(), false};

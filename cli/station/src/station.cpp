@@ -53,6 +53,8 @@ std::string default_profile(const std::string& device_uri) {
   return device::parse_device_uri(device_uri).dialect == device::Dialect::hpgl ? "hpgl-vinyl-600" : "grbl-diode-400";
 }
 
+std::string mib(std::uint64_t bytes) { return std::to_string((bytes + (1u << 19)) >> 20) + " MiB"; }
+
 std::string replace_all(std::string s, const std::string& what, const std::string& with) {
   if (what.empty()) return s;
   for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + with.size()))
@@ -165,8 +167,6 @@ std::uint64_t folder_bytes(const fs::path& dir) {
   return total;
 }
 
-std::string mib(std::uint64_t bytes) { return std::to_string((bytes + (1u << 19)) >> 20) + " MiB"; }
-
 }  // namespace
 
 std::int64_t Station::submit(const Submission& sub) { return submit_job(sub).id; }
@@ -195,9 +195,7 @@ Job Station::submit_job(const Submission& sub) {
     throw RequestError(404, "no machine " + sanitize_name(machine) + " at this station");
   // Quotas: jobs waiting, and the data folder's size (uploads, job folders, the store).
   {
-    int waiting = 0;
-    for (const Job& j : s.store->jobs())
-      if (j.state != JobState::done && j.state != JobState::failed && j.state != JobState::aborted) ++waiting;
+    const int waiting = s.store->unfinished_jobs();
     if (waiting >= s.config.limits.queued_jobs)
       throw RequestError(429, "the station has " + std::to_string(waiting) + " unfinished jobs, its limit (limits.queued_jobs); "
                               "cut or withdraw some first");

@@ -30,6 +30,8 @@ using Clock = std::chrono::steady_clock;
 const std::regex& served_file();
 /// The built-in profile for a device URI's dialect.
 std::string default_profile(const std::string& device_uri);
+/// Bytes as whole MiB, rounded: "512 MiB".
+std::string mib(std::uint64_t bytes);
 /// `s` with every `what` replaced by `with`.
 std::string replace_all(std::string s, const std::string& what, const std::string& with);
 
@@ -37,6 +39,7 @@ std::string replace_all(std::string s, const std::string& what, const std::strin
 constexpr std::chrono::seconds kReconnectInterval{3};
 
 class WorkerProcess;
+struct PlanRequest;
 
 struct Machine {
   MachineConfig config;
@@ -111,8 +114,9 @@ struct Station::Impl {
   /// `text` without the server's paths: the job folder, the upload and the data folder are
   /// named, not shown (messages and events reach every client).
   std::string scrub_paths(std::string text, const Job& job) const;
-  /// The program a worker process runs: config.worker_executable, else this one.
-  std::string worker_program() const;
+  /// A worker process (`crdbrd station-worker`: config.worker_executable, else this program)
+  /// given `request` (planning.cpp). Throws crdbrd::Error when it cannot start.
+  std::unique_ptr<WorkerProcess> start_worker(const PlanRequest& request) const;
   /// Reads an upload in a worker process (upload_check.cpp): {"triangles": N} for a mesh,
   /// {"pieces": N} for a finished job; RequestError 400 / 413 with the reader's reason.
   nlohmann::json check_upload(const std::string& file, const std::string& name, bool job_folder) const;

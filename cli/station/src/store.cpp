@@ -280,6 +280,13 @@ std::optional<Job> Store::job(std::int64_t id) const {
   return impl_->load(id);
 }
 
+int Store::unfinished_jobs() const {
+  std::lock_guard lock(impl_->mutex);
+  Stmt s(impl_->db, "SELECT COUNT(*) FROM jobs WHERE state NOT IN ('done', 'failed', 'aborted')");
+  s.step();
+  return static_cast<int>(s.integer(0));
+}
+
 std::vector<Job> Store::jobs() const {
   std::lock_guard lock(impl_->mutex);
   std::vector<Job> out;

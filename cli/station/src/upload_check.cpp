@@ -3,7 +3,6 @@
 // planning worker's memory limit and a short wall clock, so a file that makes a reader spin or
 // grow is refused with a reason and costs the station nothing.
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 
@@ -22,9 +21,8 @@ nlohmann::json Station::Impl::check_upload(const std::string& file, const std::s
   req.input = file;
   req.plan_seconds = kSeconds;
   req.plan_memory_bytes = config.limits.plan_memory_bytes;
-  const std::string program = worker_program();
-  WorkerProcess child(program, {program, "station-worker", "--station-pid", std::to_string(::getpid())},
-                      plan_request_to_json(req).dump());
+  const std::unique_ptr<WorkerProcess> started = start_worker(req);
+  WorkerProcess& child = *started;
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kSeconds));
   nlohmann::json answer;
   bool timed_out = false;
@@ -58,7 +56,8 @@ nlohmann::json Station::Impl::check_upload(const std::string& file, const std::s
   if (answer.contains("error") && answer["error"].is_object()) {
     const auto& e = answer["error"];
     if (e.value("kind", "") == "memory")
-      throw RequestError(413, name + ": reading it needs more than the station's limits.plan_memory_bytes");
+      throw RequestError(413, name + ": reading it needs more than " + mib(config.limits.plan_memory_bytes) +
+                                  " (limits.plan_memory_bytes)");
     throw RequestError(400, scrub(e.value("message", name + ": cannot be read")));
   }
   if (WIFSIGNALED(status))
@@ -67,8 +66,5 @@ nlohmann::json Station::Impl::check_upload(const std::string& file, const std::s
   throw RequestError(500, name + ": the station could not read the upload (its reader gave no answer)");
 }
 
-std::string Station::Impl::worker_program() const {
-  return config.worker_executable.empty() ? "/proc/self/exe" : config.worker_executable;
-}
 
 }  // namespace crdbrd::station

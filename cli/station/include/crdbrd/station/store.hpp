@@ -72,6 +72,8 @@ class Store {
   Job add_job(Job job, const std::function<void(Job&)>& place = {});
   std::optional<Job> job(std::int64_t id) const;
   std::vector<Job> jobs() const;
+  /// Jobs not yet done, failed or aborted (what limits.queued_jobs counts).
+  int unfinished_jobs() const;
 
   /// Sets the state and message (and an event) in one transaction, if the job's state is one of
   /// `from` (any when empty). Returns the job as written (nothing when it is missing or in another
