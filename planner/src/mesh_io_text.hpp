@@ -1,5 +1,5 @@
 #pragma once
-// Private to mesh_io.cpp: a cursor over a text buffer that tracks line numbers and parses numbers
+// Private to the mesh readers (mesh_*.cpp): a cursor over a text buffer that tracks line numbers and parses numbers
 // with std::from_chars (no iostreams, no locale), plus small formatting helpers for messages.
 #include <charconv>
 #include <cstdint>
