@@ -1,6 +1,6 @@
 # The crdbrd program: the operator's one command. Links the stage libraries only.
 add_subdirectory(station)
-add_executable(crdbrd main.cpp simulate.cpp cut.cpp render.cpp station_cmd.cpp)
+add_executable(crdbrd main.cpp simulate.cpp cut.cpp machine_cmd.cpp render.cpp station_cmd.cpp)
 target_link_libraries(crdbrd PRIVATE crdbrd::planner crdbrd::layout crdbrd::device crdbrd::sim crdbrd::station CLI11::CLI11)
 target_compile_definitions(crdbrd PRIVATE
   CRDBRD_DEFAULT_MESH="${CRDBRD_TEST_DATA}/elephant.off"

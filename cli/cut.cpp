@@ -61,7 +61,9 @@ CLI::App* add_devices_command(CLI::App& app, bool& json) {
 namespace {
 
 std::atomic<int> g_interrupts{0};
+std::atomic<bool> g_terminate{false};
 extern "C" void on_sigint(int) { g_interrupts.fetch_add(1); }
+extern "C" void on_sigterm(int) { g_terminate.store(true); }
 
 std::string clock_text(double s) {
   char buf[32];
@@ -146,14 +148,21 @@ int run_cut_command(const CutArgs& a) {
     }
   };
 
-  // The cut runs on a worker; this thread watches Ctrl-C: the first one is a feed hold and a
-  // question, a second one (or "a", or the end of the input) aborts with the beam off.
+  // The cut runs on a worker; this thread watches Ctrl-C: on a terminal the first one is a feed
+  // hold and a question, a second one (or "a", or the end of the input) stops. With standard
+  // input not a terminal (a service, a pipe) nobody can answer: the first SIGINT stops, and
+  // SIGTERM always does. Stopping is the streamer's gentle stop: feed hold, Hold:0, soft reset.
   g_interrupts = 0;
-  struct sigaction sa {}, old_int {}, old_term {};
+  g_terminate = false;
+  const bool interactive = ::isatty(STDIN_FILENO) != 0;
+  struct sigaction sa {}, sa_term {}, old_int {}, old_term {};
   sa.sa_handler = on_sigint;
   sigemptyset(&sa.sa_mask);
+  sa_term.sa_handler = on_sigterm;
+  sigemptyset(&sa_term.sa_mask);
   sigaction(SIGINT, &sa, &old_int);
-  sigaction(SIGTERM, &sa, &old_term);
+  sigaction(SIGTERM, &sa_term, &old_term);
+  const char* const stopping = "stopping: feed hold, then a soft reset once the machine has stopped (beam off)";
   device::CutReport report;
   std::exception_ptr failure;
   std::atomic<bool> finished{false};
@@ -169,11 +178,17 @@ int run_cut_command(const CutArgs& a) {
   bool asking = false;
   while (!finished) {
     const int n = g_interrupts.load();
+    if (g_terminate.load() && !control.abort) {
+      control.abort = true;
+      asking = false;
+      on_event({device::CutEvent::Kind::log, std::string("SIGTERM: ") + stopping, {}});
+    }
     if (n > seen) {
       seen = n;
-      if (n >= 2 || control.hold) {
+      if (n >= 2 || control.hold || !interactive) {
         control.abort = true;
-        on_event({device::CutEvent::Kind::log, "aborting: the machine stops with the beam off", {}});
+        asking = false;
+        on_event({device::CutEvent::Kind::log, stopping, {}});
       } else {
         control.hold = true;
         asking = true;
@@ -190,7 +205,7 @@ int run_cut_command(const CutArgs& a) {
       } else if (answer == "a" || answer == "A" || answer == "\x04") {
         control.abort = true;
         asking = false;
-        on_event({device::CutEvent::Kind::log, "aborting: the machine stops with the beam off", {}});
+        on_event({device::CutEvent::Kind::log, stopping, {}});
       }
     } else {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));

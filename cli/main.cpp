@@ -20,6 +20,7 @@
 #include "crdbrd/planner/sampling.hpp"
 #include "crdbrd/station/worker.hpp"
 #include "cut.hpp"
+#include "machine_cmd.hpp"
 #include "render.hpp"
 #include "simulate.hpp"
 #include "station_cmd.hpp"
@@ -413,6 +414,9 @@ int main(int argc, char** argv) {
   CLI::App* frame_cmd = cli::add_frame_command(app, frame_args);
   bool devices_json = false;
   CLI::App* devices_cmd = cli::add_devices_command(app, devices_json);
+  cli::MachineCommandArgs unlock_args, home_args;
+  CLI::App* unlock_cmd = cli::add_unlock_command(app, unlock_args);
+  CLI::App* home_cmd = cli::add_home_command(app, home_args);
   cli::SimulateArgs simulate_args;
   CLI::App* simulate_cmd = cli::add_simulate_command(app, simulate_args);
   cli::RenderArgs render_args;
@@ -441,6 +445,8 @@ int main(int argc, char** argv) {
     if (*cut_cmd) return cli::run_cut_command(cut_args);
     if (*frame_cmd) return cli::run_cut_command(frame_args);
     if (*devices_cmd) return cli::run_devices(devices_json);
+    if (*unlock_cmd) return cli::run_machine_command(unlock_args);
+    if (*home_cmd) return cli::run_machine_command(home_args);
     if (*program_cmd) return run_program(program_args);
     if (*profiles_cmd) return run_profiles(profiles_show);
     if (*simulate_cmd) return cli::run_simulate(simulate_args);

@@ -39,6 +39,14 @@ CLI::App* add_simulate_command(CLI::App& app, SimulateArgs& a) {
   cmd->add_option("--reopen-after", a.reopen_after_s, "Fault: a dropped pseudo-terminal comes back after S seconds");
   cmd->add_option("--reply", a.reply, "Fault (grbl): answer line N with this instead, e.g. 12:error:22 or 30:ALARM:1");
   cmd->add_option("--stall", a.stall, "Fault: stop answering at line N, for S seconds (N[:S]; forever without S)");
+  cmd->add_option("--hang", a.hang,
+                  "Fault (grbl): line N waits unanswered with the machine Idle until a cycle start ~ (N), or for good "
+                  "(N:stuck) — GRBL 1.1's end-of-program hang");
+  cmd->add_option("--drop-status", a.drop_status_every, "Fault (grbl): every Nth ? gets no status report")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--drop-status-window", a.drop_status_window,
+                  "Fault (grbl): no status report to any ? from simulated second A until B (A:B)");
+  cmd->add_option("--setting", a.settings, "GRBL setting N=V over the profile's (repeatable), e.g. 22=1 for homing");
   cmd->add_option("--trace", a.trace_dir, "Folder for the trace files (grbl-trace.json/.svg/.png)")->capture_default_str();
   cmd->add_flag("-q,--quiet", a.quiet, "Print only errors");
   cmd->callback([&a, tcp] { a.tcp = tcp->count() > 0; });
@@ -76,9 +84,48 @@ std::unique_ptr<sim::MachineCore> make_core(const SimulateArgs& a, const device:
         throw Error(ExitCode::usage, "--reply: expected LINE:error:N or LINE:ALARM:N, got \"" + a.reply + "\"");
       o.fault = sim::LineFault{parse_line_number(a.reply.substr(0, colon), "--reply"), a.reply.substr(colon + 1)};
     }
+    if (!a.hang.empty()) {
+      const std::size_t colon = a.hang.find(':');
+      o.hang_at_line = parse_line_number(a.hang.substr(0, colon), "--hang");
+      if (colon != std::string::npos) {
+        if (a.hang.substr(colon + 1) != "stuck")
+          throw Error(ExitCode::usage, "--hang: expected LINE or LINE:stuck, got \"" + a.hang + "\"");
+        o.hang_ignores_cycle_start = true;
+      }
+    }
+    o.drop_status_every = a.drop_status_every;
+    if (!a.drop_status_window.empty()) {
+      const std::size_t colon = a.drop_status_window.find(':');
+      try {
+        if (colon == std::string::npos) throw 0;
+        std::size_t u1 = 0, u2 = 0;
+        const std::string from = a.drop_status_window.substr(0, colon), until = a.drop_status_window.substr(colon + 1);
+        o.drop_status_from_s = std::stod(from, &u1);
+        o.drop_status_until_s = std::stod(until, &u2);
+        if (u1 != from.size() || u2 != until.size() || o.drop_status_until_s <= o.drop_status_from_s) throw 0;
+      } catch (...) {
+        throw Error(ExitCode::usage, "--drop-status-window: expected FROM:UNTIL in simulated seconds with FROM < UNTIL, "
+                                     "e.g. 2:30, got \"" + a.drop_status_window + "\"");
+      }
+    }
+    for (const std::string& kv : a.settings) {
+      const std::size_t eq = kv.find('=');
+      try {
+        if (eq == std::string::npos) throw 0;
+        std::size_t u1 = 0, u2 = 0;
+        const int n = std::stoi(kv.substr(0, eq), &u1);
+        const double v = std::stod(kv.substr(eq + 1), &u2);
+        if (u1 != eq || u2 != kv.size() - eq - 1 || !sim::GrblSimulator::default_settings().count(n)) throw 0;
+        o.settings[n] = v;
+      } catch (...) {
+        throw Error(ExitCode::usage, "--setting: expected N=V with a GRBL setting number N (0-132, see $$), got \"" + kv + "\"");
+      }
+    }
     return std::make_unique<sim::GrblSimulator>(o);
   }
-  if (!a.reply.empty()) throw Error(ExitCode::usage, "--reply is a GRBL fault (the plotter does not answer lines)");
+  if (!a.reply.empty() || !a.hang.empty() || a.drop_status_every > 0 || !a.drop_status_window.empty() || !a.settings.empty())
+    throw Error(ExitCode::usage, "--reply, --hang, --drop-status, --drop-status-window and --setting are GRBL faults "
+                                 "or settings (the plotter does not answer lines)");
   return std::make_unique<sim::HpglSimulator>(device::simulated_hpgl_options(p));
 }
 

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include <string>
+#include <vector>
 
 namespace crdbrd::cli {
 
@@ -20,6 +21,10 @@ struct SimulateArgs {
   double reopen_after_s = -1;
   std::string reply;               // LINE:ANSWER
   std::string stall;               // LINE[:SECONDS]
+  std::string hang;                // LINE[:stuck]  (grbl)
+  int drop_status_every = 0;       // every Nth `?` unanswered (grbl)
+  std::string drop_status_window;  // FROM:UNTIL simulated seconds (grbl)
+  std::vector<std::string> settings;  // N=V (grbl)
   std::string trace_dir = ".";
   bool quiet = false;
 };

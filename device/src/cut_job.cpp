@@ -13,6 +13,7 @@
 #include <sstream>
 #include <thread>
 
+#include "crdbrd/device/device_lock.hpp"
 #include "crdbrd/device/grbl_streamer.hpp"
 #include "crdbrd/device/hpgl_streamer.hpp"
 #include "crdbrd/device/program.hpp"
@@ -62,6 +63,11 @@ long last_move_through(const ProgramText& text, std::int64_t line) {
 class Log {
  public:
   Log(const fs::path& file, const std::function<void(const CutEvent&)>& sink) : out_(file, std::ios::app), sink_(sink) {}
+  /// cut.log only (what the caller reports to the operator itself, e.g. an Error it rethrows).
+  void file_only(const std::string& text) {
+    out_ << now_text() << " " << text << "\n";
+    out_.flush();
+  }
   void operator()(const std::string& text) {
     out_ << now_text() << " " << text << "\n";
     out_.flush();
@@ -142,11 +148,11 @@ class StateWriter {
 
 }  // namespace
 
-CutReport run_cut(const CutOptions& o, StreamControl& control, const std::function<void(const CutEvent&)>& on_event) {
+namespace {
+
+CutReport run_cut_in(const CutOptions& o, StreamControl& control, const std::function<void(const CutEvent&)>& on_event,
+                     Log& log) {
   const fs::path dir(o.job_dir);
-  if (!fs::is_directory(dir))
-    throw Error(ExitCode::file_unreadable,
-                o.job_dir + ": no such job folder; make one with `crdbrd make MESH -o " + o.job_dir + "`");
   const layout::Layout lay = layout::read_layout((dir / "layout.json").string());
   const int sheets = static_cast<int>(lay.sheets.size());
   if (o.sheet < 1 || o.sheet > sheets)
@@ -223,7 +229,6 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
   write_file_atomically((dir / "profile.json").string(), profile_to_json(profile));
   if (o.resume) write_file_atomically((dir / (stem + ".resume" + profile.program_extension())).string(), text.text);
 
-  Log log(dir / "cut.log", on_event);
   CutReport report;
   report.strokes_total = strokes_total;
   report.resume_stroke = start_stroke;
@@ -249,6 +254,9 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
   oo.profile = &profile;
   oo.sim_time_scale = o.sim_time_scale;
   oo.sim_baud = o.sim_baud;
+  // One job at a time on a machine, and no `crdbrd unlock` / `home` during it (device_lock.hpp).
+  const DeviceLock device_lock(uri, std::string(o.frame_only ? "crdbrd frame " : "crdbrd cut ") + o.job_dir + " --sheet " +
+                                        std::to_string(o.sheet));
   std::unique_ptr<Transport> transport = open_transport(uri, oo);
   report.device = transport->describe();
   log((o.frame_only ? "framing sheet " : o.resume ? "resuming sheet " : "cutting sheet ") + std::to_string(o.sheet) +
@@ -264,9 +272,11 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
   const auto on_progress = [&](const Progress& p) {
     writer->check();
     if (on_event) on_event(CutEvent{CutEvent::Kind::progress, "", p});
-    if (p.executing_line < 0 || p.executing_line >= static_cast<std::int64_t>(text.line_move.size())) return;
-    const long m = static_cast<long>(text.line_move[static_cast<std::size_t>(p.executing_line)]);
-    const int k = resume_stroke_after(run, m - 1, strokes_total);
+    // The first line not known to be done: the one executing, or the one after every line
+    // known executed (that one advances with the machine's oks when status reports are lost).
+    const std::int64_t open_line = std::max(p.executing_line, p.executed_through + 1);
+    if (open_line <= 0 || open_line >= static_cast<std::int64_t>(text.line_move.size())) return;
+    const int k = resume_stroke_after(run, last_move_through(text, open_line - 1), strokes_total);
     if (k > last_saved) {
       last_saved = k;
       state["resume_stroke"] = k;
@@ -321,6 +331,7 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
                              "the cut state could not be written (" + e.what() +
                              "): a resume starts at the last contour recorded before that";
   }
+  for (const std::string& note : result.notes) log(note);
   if (result.outcome == StreamOutcome::done) {
     log("sheet " + std::to_string(o.sheet) + " done");
   } else {
@@ -338,6 +349,27 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
     log(std::string("simulator trace not written: ") + e.what());
   }
   return report;
+}
+
+}  // namespace
+
+CutReport run_cut(const CutOptions& o, StreamControl& control, const std::function<void(const CutEvent&)>& on_event) {
+  const fs::path dir(o.job_dir);
+  if (!fs::is_directory(dir))
+    throw Error(ExitCode::file_unreadable,
+                o.job_dir + ": no such job folder; make one with `crdbrd make MESH -o " + o.job_dir + "`");
+  Log log(dir / "cut.log", on_event);
+  try {
+    return run_cut_in(o, control, on_event, log);
+  } catch (const Error& e) {
+    // Every reason a cut is refused or cannot start goes to cut.log too (the operator's screen
+    // may be gone by the time someone asks why nothing was cut).
+    const char* why = e.code() == ExitCode::program_refused ? "refused: "
+                      : e.code() == ExitCode::device_error  ? "not started (device): "
+                                                            : "not started: ";
+    log.file_only(why + std::string(e.what()));
+    throw;
+  }
 }
 
 }  // namespace crdbrd::device

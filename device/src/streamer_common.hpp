@@ -92,6 +92,14 @@ class LineMap {
     return false;
   }
 
+  /// Length of the path line `line` runs (mm; 0 for lines without moves).
+  double path_mm(std::size_t line) const {
+    if (!moves(line)) return 0;
+    double l = 0;
+    for (int k = first_[line]; k <= last_[line]; ++k) l += length(from(k), program_.moves[static_cast<std::size_t>(k)].to);
+    return l;
+  }
+
   /// Estimated seconds of the whole program.
   double total_s() const { return before_.back(); }
   /// Estimated seconds done once line `line` is done (lines without moves: the moves before).

@@ -72,6 +72,13 @@ TEST_F(CliSimulate, BadOptionsAreClearErrors) {
   expect_error(run("simulate grbl --reply x:error:1"), kUsage, "line number");
   expect_error(run("simulate hpgl --reply 3:error:1"), kUsage, "GRBL fault");
   expect_error(run("simulate grbl --stall 5:soon"), kUsage, "--stall");
+  expect_error(run("simulate grbl --hang 5:sometimes"), kUsage, "LINE:stuck");
+  expect_error(run("simulate grbl --hang 0"), kUsage, "line number");
+  expect_error(run("simulate grbl --drop-status-window 9:2"), kUsage, "FROM < UNTIL");
+  expect_error(run("simulate grbl --drop-status-window 2"), kUsage, "--drop-status-window");
+  expect_error(run("simulate grbl --setting 999=1"), kUsage, "GRBL setting number");
+  expect_error(run("simulate grbl --setting 22"), kUsage, "N=V");
+  expect_error(run("simulate hpgl --hang 3"), kUsage, "GRBL fault");
   expect_error(run("simulate grbl --baud -5"), kUsage, "baud");
 }
 

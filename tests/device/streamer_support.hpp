@@ -25,6 +25,7 @@
 #include "crdbrd/device/writer.hpp"
 #include "crdbrd/layout/job.hpp"
 #include "crdbrd/planner/error.hpp"
+#include "crdbrd/sim/trace.hpp"
 #include "device_support.hpp"
 
 namespace streamer_test {
@@ -179,6 +180,21 @@ inline std::vector<device_test::Seg> program_burns(const crdbrd::device::Machine
     at = to;
   }
   return out;
+}
+
+/// The simulated time (s) of the machine's last soft reset in `t`, or -1 when there was none.
+inline double last_reset_time(const crdbrd::sim::Trace& t) {
+  double at = -1;
+  for (const auto& e : t.events)
+    if (e.text == "reset") at = e.t_s;
+  return at;
+}
+
+/// Whether an event of `t` contains `text`.
+inline bool has_event(const crdbrd::sim::Trace& t, const std::string& text) {
+  for (const auto& e : t.events)
+    if (e.text.find(text) != std::string::npos) return true;
+  return false;
 }
 
 }  // namespace streamer_test

@@ -11,35 +11,15 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "device_support.hpp"
+#include "process_support.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using device_test::Seg;
+using device_test::crdbrd_bin;
+using device_test::wait_exit;
 using layout_test::quote;
-
-std::string bin() {
-  const char* b = std::getenv("CRDBRD_BIN");
-  return b && *b ? b : CRDBRD_BIN_DEFAULT;
-}
-
-/// Starts `crdbrd ARGS` in the background; returns its pid.
-pid_t spawn(const std::string& args, const fs::path& log) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const std::string cmd = "exec " + quote(bin()) + " " + args + " >" + quote(log.string()) + " 2>&1 </dev/null";
-    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
 
 /// A simulated laser served by `crdbrd simulate` on a stable link; stopped with SIGINT, it
 /// writes its trace into `trace_dir`.
@@ -49,7 +29,7 @@ struct Simulator {
   Simulator(const fs::path& dir, const std::string& name, double time_scale) {
     link = dir / (name + ".tty");
     trace_dir = dir / name;
-    pid = spawn("simulate grbl --profile grbl-co2-600 -q --time-scale " + std::to_string(time_scale) + " --link " +
+    pid = device_test::spawn_crdbrd("simulate grbl --profile grbl-co2-600 -q --time-scale " + std::to_string(time_scale) + " --link " +
                     quote(link.string()) + " --trace " + quote(trace_dir.string()),
                 dir / (name + ".log"));
     for (int i = 0; i < 200 && !fs::exists(link); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -69,7 +49,7 @@ TEST(CutCli, KilledMidJobThenResumedCutsEverything) {
   const fs::path job = device_test::job_copy("killed");
   Simulator first(job, "sim-a", 30);  // about 7 s for the sheet
   ASSERT_TRUE(fs::exists(first.link));
-  const pid_t cut = spawn("cut " + quote(job.string()) + " --profile grbl-co2-600 --device " +
+  const pid_t cut = device_test::spawn_crdbrd("cut " + quote(job.string()) + " --profile grbl-co2-600 --device " +
                               quote("grbl:serial:" + first.link.string()),
                           job / "cut-a.log");
   // Kill crdbrd once a few contours are done (the state says so).
@@ -92,7 +72,7 @@ TEST(CutCli, KilledMidJobThenResumedCutsEverything) {
   const std::vector<Seg> b1 = first.stop_and_burns();
 
   Simulator second(job, "sim-b", 400);
-  const auto resumed = layout_test::run(quote(bin()) + " cut " + quote(job.string()) + " --profile grbl-co2-600 --resume --device " +
+  const auto resumed = layout_test::run(quote(crdbrd_bin()) + " cut " + quote(job.string()) + " --profile grbl-co2-600 --resume --device " +
                                         quote("grbl:serial:" + second.link.string()));
   EXPECT_EQ(resumed.exit_code, 0) << resumed.out;
   EXPECT_NE(resumed.out.find("from contour"), std::string::npos) << resumed.out;
@@ -107,11 +87,13 @@ TEST(CutCli, KilledMidJobThenResumedCutsEverything) {
   fs::remove_all(job);
 }
 
-TEST(CutCli, CtrlCHoldsThenASecondCtrlCAbortsWithTheBeamOff) {
+TEST(CutCli, CtrlCWithStdinNotATerminalStopsGentlyWithTheBeamOffAndNoAlarm) {
+  // A service or a pipe: standard input is /dev/null, nobody can answer a question. The first
+  // SIGINT stops: feed hold, Hold:0, then the soft reset — GRBL keeps its position (no ALARM:3).
   const fs::path job = device_test::job_copy("ctrl_c");
-  const pid_t cut = spawn("cut " + quote(job.string()) + " --profile grbl-co2-600 --dry-run --time-scale 5",
+  const pid_t cut = device_test::spawn_crdbrd("cut " + quote(job.string()) + " --profile grbl-co2-600 --dry-run --time-scale 5",
                           job / "cut.out");
-  // Wait until it cuts (a contour done), then Ctrl-C twice.
+  // Wait until it cuts (a contour done), then one SIGINT.
   for (int i = 0; i < 400; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(25));
     try {
@@ -122,33 +104,40 @@ TEST(CutCli, CtrlCHoldsThenASecondCtrlCAbortsWithTheBeamOff) {
     }
   }
   ::kill(cut, SIGINT);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  const std::string held = layout_test::read_file(job / "cut.out");
-  ::kill(cut, SIGINT);
   EXPECT_EQ(wait_exit(cut), 13) << layout_test::read_file(job / "cut.out");  // interrupted
-  EXPECT_NE(held.find("paused (feed hold)"), std::string::npos) << held;
   const std::string out = layout_test::read_file(job / "cut.out");
-  EXPECT_NE(out.find("aborting"), std::string::npos) << out;
+  EXPECT_EQ(out.find("paused (feed hold)"), std::string::npos) << "nobody can answer a question on /dev/null: " << out;
+  EXPECT_NE(out.find("stopping: feed hold"), std::string::npos) << out;
+  EXPECT_NE(out.find("stopped (Hold:0)"), std::string::npos) << out;
   EXPECT_NE(out.find("--resume"), std::string::npos) << out;
-  EXPECT_EQ(nlohmann::json::parse(layout_test::read_file(job / "cut-state.json"))["status"], "aborted");
-  // The simulated laser's trace: no burn after the abort's reset.
+  const auto state = nlohmann::json::parse(layout_test::read_file(job / "cut-state.json"));
+  EXPECT_EQ(state["status"], "aborted");
+  EXPECT_GT(state["resume_stroke"].get<int>(), 0) << "the resume point is kept";
+  EXPECT_NE(layout_test::read_file(job / "cut.log").find("stopped (Hold:0)"), std::string::npos);
+  // The simulated laser's trace: held, then reset, no alarm, position kept, no burn after the reset.
   const auto trace = nlohmann::json::parse(layout_test::read_file(job / "sim-trace-1.json"));
   double reset_t = -1;
-  for (const auto& e : trace.at("events"))
-    if (e.at("text").get<std::string>().find("reset") != std::string::npos) reset_t = e.at("t_s").get<double>();
-  ASSERT_GE(reset_t, 0) << "the abort soft-resets the machine";
+  for (const auto& e : trace.at("events")) {
+    const std::string text = e.at("text").get<std::string>();
+    if (text.find("reset") != std::string::npos) reset_t = e.at("t_s").get<double>();
+    EXPECT_EQ(text.find("ALARM:3"), std::string::npos) << "a reset in motion";
+    EXPECT_EQ(text.find("position lost"), std::string::npos);
+  }
+  EXPECT_EQ(trace.at("counters").at("alarms").get<int>(), 0);
+  EXPECT_EQ(trace.at("final_state").get<std::string>(), "Idle");
+  ASSERT_GE(reset_t, 0) << "the stop soft-resets the machine";
   for (const auto& sgm : trace.at("segments")) {
     if (!sgm.at("on").get<bool>()) continue;
-    EXPECT_LE(sgm.at("t_start_s").get<double>(), reset_t) << "a burn after the reset";
+    EXPECT_LE(sgm.at("t_end_s").get<double>(), reset_t + 1e-9) << "a burn after the reset";
   }
   fs::remove_all(job);
 }
 
 TEST(CutCli, ExitCodesAndMessages) {
   const fs::path job = device_test::job_copy("cut_cli");
-  auto cut = [&](const std::string& args) { return layout_test::run(quote(bin()) + " cut " + quote(job.string()) + " " + args); };
+  auto cut = [&](const std::string& args) { return layout_test::run(quote(crdbrd_bin()) + " cut " + quote(job.string()) + " " + args); };
   // The cut sends the program `crdbrd program` wrote, with its options (here --keep-order).
-  auto r = layout_test::run(quote(bin()) + " program " + quote(job.string()) + " --profile grbl-co2-600 --keep-order -q");
+  auto r = layout_test::run(quote(crdbrd_bin()) + " program " + quote(job.string()) + " --profile grbl-co2-600 --keep-order -q");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const std::string programmed = layout_test::read_file(job / "sheet-1.gcode");
   r = cut("--dry-run --time-scale 400 -q");
@@ -168,7 +157,7 @@ TEST(CutCli, ExitCodesAndMessages) {
   EXPECT_EQ(r.exit_code, 12) << r.out;
   r = cut("--profile grbl-co2-600 --dry-run --sheet 9");
   EXPECT_EQ(r.exit_code, 2) << r.out;
-  r = layout_test::run(quote(bin()) + " cut " + quote((job / "nope").string()) + " --dry-run");
+  r = layout_test::run(quote(crdbrd_bin()) + " cut " + quote((job / "nope").string()) + " --dry-run");
   EXPECT_EQ(r.exit_code, 3) << r.out;
   fs::remove_all(job);
 }

@@ -23,6 +23,8 @@ namespace {
 using namespace crdbrd;
 using namespace crdbrd::device;
 using namespace std::chrono_literals;
+using streamer_test::has_event;
+using streamer_test::last_reset_time;
 using streamer_test::Clock;
 
 /// The simulated laser the profile describes, on a pty, and a link to it.
@@ -97,13 +99,6 @@ std::string detail_line(std::size_t i) {
     return v;
   }();
   return lines.at(i);
-}
-
-double last_reset_time(const sim::Trace& t) {
-  double at = -1;
-  for (const auto& e : t.events)
-    if (e.text == "reset") at = e.t_s;
-  return at;
 }
 
 // ------------------------------------------------------------------------------------------------

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "crdbrd/planner/geometry.hpp"
 
@@ -22,6 +23,9 @@ struct Progress {
   std::size_t lines_sent = 0;
   std::size_t lines_acked = 0;      ///< GRBL: `ok`s; HPGL: lines the plotter has taken from its buffer
   std::int64_t executing_line = -1;  ///< 0-based program line being executed (from the position), -1: unknown
+  /// Every line up to this one (0-based) is executed for certain (GRBL: from the position, an
+  /// Idle report or the `ok`s; it advances even when status reports are lost); -1: none known.
+  std::int64_t executed_through = -1;
   int stroke = -1;                  ///< toolpath stroke (contour) of that line, -1: travel or unknown
   std::string operation;            ///< "score", "cut-inner", "cut-outer", "travel"
   double percent = 0;               ///< of the program's estimated machine time
@@ -54,6 +58,9 @@ struct StreamResult {
   /// contour of the line after it.
   std::int64_t executed_through = -1;
   Vec2 last_position_mm{};
+  /// What happened on the way that the operator should know (cut.log): e.g. a cycle start that
+  /// released a hung machine, status reports lost.
+  std::vector<std::string> notes;
 };
 
 }  // namespace crdbrd::device

@@ -25,7 +25,14 @@
 ///   machine then ignores everything but `?` and 0x18 until a soft reset; the line gets no reply.
 ///   After the reset it stays in Alarm: G-code lines get error:9 until `$X` (or `$H`).
 /// - A soft reset keeps the Alarm state (as the firmware does); a power-on reset (connect with
-///   reset) clears it, unless homing ($22) is enabled.
+///   reset) clears it, unless homing ($22) is enabled. A soft reset while moving (Run, or Hold:1
+///   still decelerating) raises ALARM:3 and the position is lost (position_lost()) until `$H`;
+///   G-code gets error:9 until `$X` or `$H`. A reset in Hold:0 (stopped) keeps the position.
+/// - Feed hold `!` decelerates at $120 (Hold:1) to a stop (Hold:0); the beam is off while held
+///   (GRBL's laser mode, DISABLE_LASER_DURING_HOLD); `~` resumes.
+/// - Faults (GrblOptions): hang_at_line (the firmware's end-of-program hang: the line waits
+///   unanswered while the machine goes Idle, until a cycle start `~` — or forever), status
+///   drops (every Nth `?`, or every `?` in a window of simulated time, gets no report).
 /// - Supported: G0 G1 G2 G3 (I J K or R; G17/G18/G19 planes; cut into chords within $12 as
 ///   mc_arc does, one planner block each, the line's `ok` after its last chord is queued)
 ///   G4 (P seconds) G20 G21 G54 G61 G90 G91 G94, M0 M1 M2 M30 M3 M4 M5 M7 M8 M9, F S T N P X Y Z,
@@ -56,6 +63,16 @@ struct GrblOptions {
   std::string version = "1.1h.20190825";  ///< `$I` [VER:...]; the banner shows "1.1h"
   bool reset_on_connect = true;           ///< Arduino auto-reset when a host opens the port
   std::optional<LineFault> fault;         ///< also settable through Faults::reply (host.hpp)
+  /// Fault: line K (counted as LineFault::line) is not taken from the RX buffer: it waits,
+  /// unanswered, while the planner runs dry and the machine reports Idle — GRBL 1.1's hang at the
+  /// end of a program. A cycle start `~` releases it (then it runs and is answered), unless
+  /// hang_ignores_cycle_start; a soft reset flushes it. 0: no hang.
+  std::int64_t hang_at_line = 0;
+  bool hang_ignores_cycle_start = false;
+  /// Fault: every Nth `?` gets no status report (0: none lost).
+  int drop_status_every = 0;
+  /// Fault: every `?` arriving at simulated seconds [from, until) gets no report (until <= from: none).
+  double drop_status_from_s = 0, drop_status_until_s = 0;
   /// `$N` values that replace the diode-laser defaults (see GrblSimulator::default_settings).
   std::map<int, double> settings;
 };
@@ -92,11 +109,17 @@ class GrblSimulator : public MachineCore {
   /// Bytes in the RX buffer.
   int rx_fill() const { return static_cast<int>(rx_.size()); }
   double setting(int n) const;
+  /// True after a reset during motion (ALARM:3) until `$H` homes the machine.
+  bool position_lost() const { return position_lost_; }
+  /// `?` that got no report (the status-drop faults).
+  std::int64_t statuses_dropped() const { return statuses_dropped_; }
+  /// The hang fault holds its line now (the machine waits for `~`).
+  bool hanging() const { return hanging_; }
   /// The status report the machine would send now, without the framing CR LF:
   /// `<State|MPos:x,y,z|FS:feed,S>` (WPos instead of MPos when $10 bit 0 is clear — no work
   /// offsets, so the same numbers), with `|Bf:free blocks,free RX bytes` before FS when $10
   /// bit 1 (value 2) is set. feed is the current speed (mm/min, 0 when stopped); S the running
-  /// block's power, or the programmed S while M3/M4 is on. No WCO / Ov / Pn fields.
+  /// block's power, or the programmed S while M3/M4 is on (0 while held in laser mode). No WCO / Ov / Pn fields.
   std::string status_report() const;
 
  private:
@@ -170,6 +193,9 @@ class GrblSimulator : public MachineCore {
   double dwell_left_s_ = 0;
   std::int64_t dwell_line_ = 0;
   Trace trace_;
+  bool position_lost_ = false;
+  std::int64_t status_queries_ = 0, statuses_dropped_ = 0;
+  bool hanging_ = false, hang_released_ = false;
 };
 
 }  // namespace crdbrd::sim
