@@ -57,3 +57,10 @@ crdbrd_station_bench(crdbrd_bench_station_load bench_station_load.cpp)
 # Planning cannot hurt cutting: a laser cutting and clients polling while a planning job runs away
 # in its worker process, against the same with no planning (issue 15).
 crdbrd_station_bench(crdbrd_bench_station_runaway bench_station_runaway.cpp)
+
+# Planning cost against the input's size: sliver cylinders 50k..400k, a 200k-corner fanned face,
+# the bunny split to 1.2 M triangles (issue 16); time per stage, peak memory, growth exponents.
+add_executable(crdbrd_bench_scaling bench_scaling.cpp)
+target_link_libraries(crdbrd_bench_scaling PRIVATE crdbrd::planner)
+target_compile_definitions(crdbrd_bench_scaling PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
+crdbrd_warnings(crdbrd_bench_scaling)

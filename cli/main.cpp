@@ -46,6 +46,7 @@ struct PlanArgs {
   int beam = 3;
   std::string clip = "exact";
   bool no_refill = false;
+  double time_limit_s = 0;  // seconds of planning, 0 = no limit
   bool quiet = false;
 };
 
@@ -105,6 +106,9 @@ void add_plan_options(CLI::App& cmd, PlanArgs& a, bool design_output) {
       ->capture_default_str()->check(CLI::IsMember({"exact", "half-space"}));
   cmd.add_flag("--no-refill", a.no_refill,
                "Do not try what clipping removed from a piece as pieces of their own (§4.2)");
+  cmd.add_option("--time-limit", a.time_limit_s,
+                 "Stop planning after S seconds (wall clock), in whichever stage, with exit code 14")
+      ->check(positive());
   cmd.add_flag("-q,--quiet", a.quiet, "Print only errors");
 }
 
@@ -150,7 +154,15 @@ Design plan_design(PlanArgs& a, const std::string& design_path) {
       std::fprintf(stderr, "\rplanning: %s %3.0f %%   ", stage.c_str(), 100 * f);
       return true;
     };
-  PlanResult r = plan(mesh, o);
+  if (a.time_limit_s > 0) o.budget = Budget(a.time_limit_s, "--time-limit");
+  PlanResult r = [&] {
+    try {
+      return plan(mesh, o);
+    } catch (const Error&) {
+      if (tty) std::fprintf(stderr, "\r%60s\r", "");  // the progress line, before the message
+      throw;
+    }
+  }();
   if (tty) std::fprintf(stderr, "\r%60s\r", "");
   r.design.source.mesh = a.mesh;
   r.design.source.triangles = mesh.triangles.size();

@@ -56,6 +56,9 @@ class Pool {
       } catch (...) {
         std::lock_guard<std::mutex> lock(error_mu_);
         if (!error_) error_ = std::current_exception();
+        // No task starts after the first failure: its error (a planning budget that ran out, a
+        // bad input) ends the whole loop, and the others finish only what they are doing.
+        next_.store(n_);
       }
     }
     inside_task = false;

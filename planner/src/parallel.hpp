@@ -8,7 +8,7 @@
 namespace crdbrd::detail {
 
 /// Runs f(i) for every i in [0, n) on all cores and returns when all are done; the first
-/// exception a task throws is rethrown here.
+/// exception a task throws is rethrown here, and no task starts after it.
 void parallel_for(std::size_t n, const std::function<void(std::size_t)>& f);
 
 }  // namespace crdbrd::detail

@@ -39,6 +39,10 @@ constexpr double kMinJointSin = 0.5;
 /// Slice outlines are simplified (Douglas–Peucker) to this tolerance.
 constexpr double kSliceTolerance_mm = 0.02;
 
+/// The budget's stage names, as the time-limit message gives them.
+constexpr const char* kSlicing = "slicing";
+constexpr const char* kConstruction = "construction";
+
 struct Candidate {
   int index = 0;
   int plane_index = 0;
@@ -61,6 +65,7 @@ struct Settings {
   double t, gap, min_feature, min_area;
   JointParams jp;
   ClipMode mode;
+  Budget budget;
 };
 
 /// A board's version: a hash of its plane and material (exact on Clipper's integer grid), so
@@ -209,7 +214,10 @@ AttemptCache make_cache(const Model& m, const Candidate& cand, const Settings& s
   AttemptCache cache;
   const PlaneFrame& pf = cand.frame;
   cache.footprints.resize(m.boards.size());
-  parallel_for(m.boards.size(), [&](std::size_t i) { cache.footprints[i] = sc.footprint_of(cand, m.boards[i], s); });
+  parallel_for(m.boards.size(), [&](std::size_t i) {
+    s.budget.check(kConstruction);
+    cache.footprints[i] = sc.footprint_of(cand, m.boards[i], s);
+  });
   for (const Board& q : m.boards) {
     const CrossingLine L = crossing_line(pf, q.frame.plane());
     if (L.parallel || L.sin_angle < kMinJointSin) continue;
@@ -220,9 +228,11 @@ AttemptCache make_cache(const Model& m, const Candidate& cand, const Settings& s
   cache.board_shadows.assign(cache.directions.size(), std::vector<const Region*>(m.boards.size(), nullptr));
   parallel_for(cache.directions.size() * m.boards.size(), [&](std::size_t k) {
     const std::size_t di = k / m.boards.size(), i = k % m.boards.size();
+    s.budget.check(kConstruction);
     if (!cache.footprints[i].empty()) cache.board_shadows[di][i] = &sc.shadow_of(cand, m.boards[i], cache.directions[di], s);
   });
   parallel_for(cache.directions.size(), [&](std::size_t k) {
+    s.budget.check(kConstruction);
     const Vec2 d2 = cache.directions[k];
     std::vector<Region> parts;
     for (std::size_t i = 0; i < m.boards.size(); ++i) {
@@ -247,6 +257,7 @@ struct Insertion {
 /// One insertion attempt of candidate `cand` onto pivot board `q`, sliding along sigma * line.
 std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const Board& q, double sigma,
                                 const Settings& s, const AttemptCache& cache) {
+  s.budget.check(kConstruction);
   const PlaneFrame& pf = cand.frame;
   const CrossingLine lp = crossing_line(pf, q.frame.plane());
   if (lp.parallel || lp.sin_angle < kMinJointSin) return std::nullopt;
@@ -277,6 +288,7 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
     if (!clip_path_monotone(part, fr.clip_lines, d2)) return std::nullopt;
     if (sweep_overlap_mm2(part, shadows) > 1e-6) return std::nullopt;
   }
+  s.budget.check(kConstruction);
   std::vector<std::size_t> parallels;
   for (std::size_t i = 0; i < m.boards.size(); ++i)
     if (m.boards[i].id != q.id && !cache.footprints[i].empty() &&
@@ -292,6 +304,7 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
   JointParams side = s.jp;
   side.min_connection_mm = s.t;
   for (std::size_t i : parallels) {
+    s.budget.check(kConstruction);
     const Board* r = &m.boards[i];
     const Region& sh = *cache.board_shadows[dk][i];
     if (sweep_overlap_mm2(part, sh) <= 1e-6) continue;
@@ -306,6 +319,7 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
       return std::nullopt;
     }
   }
+  s.budget.check(kConstruction);
   part = clean_part(part, keep, s.min_feature);
   if (part.empty() || area(part) < s.min_area) return std::nullopt;
   // Every joint must have survived the clipping and the clean-up.
@@ -376,6 +390,7 @@ SearchResult search(const std::vector<Candidate>& cands, const std::vector<int>&
   SearchResult res;
   res.best = empty;
   for (std::size_t step = 0; step < seq.size(); ++step) {
+    s.budget.check(kConstruction);
     const Candidate& cand = cands[seq[step]];
     struct Task {
       std::size_t model;
@@ -431,6 +446,7 @@ SearchResult search(const std::vector<Candidate>& cands, const std::vector<int>&
       return w;
     };
     for (const Child& k : kids) {
+      s.budget.check(kConstruction);
       if (static_cast<int>(next.size()) >= beam && k.estimate <= worst() + 1e-9) break;
       std::optional<Model> child;
       if (k.insertion == -1) {
@@ -474,7 +490,8 @@ std::vector<Candidate> make_candidates(const Mesh& mesh, const std::vector<Sampl
     const PlaneFrame frame = make_frame(planes[i].plane, center);
     // Slices carry every mesh edge crossing; 0.02 mm is far below any cutter's kerf and removes
     // most of those vertices, which every later boolean pays for.
-    const Region region = simplify(slice_mesh(mesh, frame, o.gather_mm), kSliceTolerance_mm);
+    const Region region = simplify(slice_mesh(mesh, frame, o.gather_mm, o.budget), kSliceTolerance_mm);
+    o.budget.check(kSlicing);
     for (const auto& poly : region) {
       Candidate c;
       c.plane_index = static_cast<int>(i);
@@ -492,8 +509,10 @@ std::vector<Candidate> make_candidates(const Mesh& mesh, const std::vector<Sampl
     }
   // §5, Fig. 10: score = area weighted by the distance to the surface along the plane normal
   // (mean over samples of the nearer of front and back), so outer planes come first.
+  o.budget.check(kSlicing);
   detail::SurfaceDistance dist(mesh);
   parallel_for(out.size(), [&](std::size_t i) {
+    o.budget.check(kSlicing);
     Candidate& c = out[i];
     double lo_s = 1e300, hi_s = -1e300, lo_t = 1e300, hi_t = -1e300;
     for (Vec2 v : c.region[0].outer) {
@@ -548,18 +567,20 @@ PlanResult plan(const Mesh& mesh, const PlanOptions& o) {
   s.min_area = o.min_piece_area_mm2 > 0 ? o.min_piece_area_mm2 : 4 * o.thickness_mm * o.thickness_mm;
   s.jp = {o.thickness_mm, o.clearance_mm, o.min_connection_mm > 0 ? o.min_connection_mm : 2 * o.thickness_mm};
   s.mode = o.clip;
+  s.budget = o.budget;
 
   std::vector<SamplePlane> sampled;
   if (o.quality_planes > 0) {
     QualityOptions q = o.quality;
     q.max_planes = o.quality_planes;
     q.min_crossing_mm = s.jp.min_connection_mm;
+    if (!q.budget.limited()) q.budget = o.budget;
     if (o.progress && !q.progress)
       q.progress = [&](double f) { return o.progress("plane quality", f); };
     result.quality = quality_planes(mesh, q);
     for (const auto& p : result.quality.planes) sampled.push_back({p.plane, "quality"});
   }
-  for (auto& p : grid_planes(mesh, o.grid)) sampled.push_back(std::move(p));
+  for (auto& p : grid_planes(mesh, o.grid, 64, o.budget)) sampled.push_back(std::move(p));
   for (const auto& p : o.manual_planes) sampled.push_back({p, "manual"});
   // A plane within a board thickness of an earlier one at nearly the same angle would only
   // collide with it (a grid plane next to a skeleton plane): keep the first.
@@ -610,6 +631,7 @@ PlanResult plan(const Mesh& mesh, const PlanOptions& o) {
     // leftover parts become candidates of a last, greedy pass (largest first).
     std::vector<int> parts;
     for (const Board& b : sr.best.boards) {
+      s.budget.check(kConstruction);
       const Candidate base = cands[b.candidate];
       for (const auto& poly : difference(base.region, b.material)) {
         Candidate part = base;

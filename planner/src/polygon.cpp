@@ -190,26 +190,34 @@ Region offset(const Region& a, double delta_mm) {
 }
 
 namespace {
-void douglas_peucker(const Ring& r, std::size_t a, std::size_t b, double tol, std::vector<char>& keep) {
+void douglas_peucker(const Ring& r, std::size_t a0, std::size_t b0, double tol, std::vector<char>& keep) {
   // Keeps the vertex between a and b (exclusive, indices mod n) farthest from chord a-b if it
-  // is farther than tol, recursively.
+  // is farther than tol, then does the same on both halves. An explicit stack, not recursion:
+  // a ring of 200,000 points (a face of a mesh fanned into slivers) must not exhaust the stack.
   const std::size_t n = r.size();
-  const Vec2 pa = r[a % n], pb = r[b % n];
-  const Vec2 ab = pb - pa;
-  const double len = norm(ab);
-  double best = -1;
-  std::size_t at = a;
-  for (std::size_t i = a + 1; i < b; ++i) {
-    const Vec2 p = r[i % n];
-    const double d = len > 0 ? std::fabs(cross(ab, p - pa)) / len : norm(p - pa);
-    if (d > best) best = d, at = i;
-  }
-  if (best > tol) {
-    keep[at % n] = 1;
-    douglas_peucker(r, a, at, tol, keep);
-    douglas_peucker(r, at, b, tol, keep);
+  std::vector<std::pair<std::size_t, std::size_t>> todo{{a0, b0}};
+  while (!todo.empty()) {
+    const auto [a, b] = todo.back();
+    todo.pop_back();
+    const Vec2 pa = r[a % n], pb = r[b % n];
+    const Vec2 ab = pb - pa;
+    const double len = norm(ab);
+    double best = -1;
+    std::size_t at = a;
+    for (std::size_t i = a + 1; i < b; ++i) {
+      const Vec2 p = r[i % n];
+      const double d = len > 0 ? std::fabs(cross(ab, p - pa)) / len : norm(p - pa);
+      if (d > best) best = d, at = i;
+    }
+    if (best > tol) {
+      keep[at % n] = 1;
+      todo.push_back({at, b});
+      todo.push_back({a, at});
+    }
   }
 }
+}  // namespace
+
 Ring simplify_ring(const Ring& r, double tol) {
   const std::size_t n = r.size();
   if (n < 4) return r;
@@ -227,7 +235,6 @@ Ring simplify_ring(const Ring& r, double tol) {
     if (keep[i]) out.push_back(r[i]);
   return out;
 }
-}  // namespace
 
 Region simplify(const Region& a, double tol) {
   std::vector<Ring> rings;

@@ -219,7 +219,28 @@ void QualityField::Impl::rasterize(Vec3 n, int image_res, LayeredImage& img, Scr
     const double inv = 1.0 / static_cast<double>(area2);
     for (std::int64_t j = j0; j <= j1; ++j) {
       const std::int64_t py = j * 256 + 128;
-      for (std::int64_t i = i0; i <= i1; ++i) {
+      // On this row every edge function is linear in px: the span of pixel centres where all
+      // three can hold is found directly (in doubles, widened by a pixel each side; the exact
+      // integer test below decides), so a long thin triangle visits its few pixels, not its
+      // whole bounding box.
+      std::int64_t lo = i0, hi = i1;
+      auto clip_span = [&](std::int64_t ax, std::int64_t ay, std::int64_t bx, std::int64_t by, std::int64_t b) {
+        const std::int64_t d = by - ay;
+        const std::int64_t c = (bx - ax) * (py - ay) + d * ax + b;  // e(px) + bias = c - d px
+        if (d == 0) {
+          if (c < 0) hi = lo - 1;
+          return;
+        }
+        const double at = (static_cast<double>(c) / static_cast<double>(d) - 128) * (1.0 / 256);  // e = 0 here (in i)
+        if (d > 0) hi = std::min(hi, static_cast<std::int64_t>(std::floor(at)) + 1);
+        else lo = std::max(lo, static_cast<std::int64_t>(std::ceil(at)) - 1);
+      };
+      if (i1 - i0 > 2) {
+        clip_span(x0, y0, x1, y1, b01);
+        clip_span(x1, y1, x2, y2, b12);
+        clip_span(x2, y2, x0, y0, b20);
+      }
+      for (std::int64_t i = lo; i <= hi; ++i) {
         const std::int64_t px = i * 256 + 128;
         const std::int64_t e01 = (x1 - x0) * (py - y0) - (y1 - y0) * (px - x0);
         const std::int64_t e12 = (x2 - x1) * (py - y1) - (y2 - y1) * (px - x1);
@@ -513,6 +534,8 @@ QualityResult quality_planes(const Mesh& mesh, const QualityOptions& opt) {
     throw Error(ExitCode::usage, "plane-quality offsets must be 1..10000, got " + std::to_string(opt.offsets));
   if (!(opt.epsilon >= 0 && opt.epsilon < 1)) throw Error(ExitCode::usage, "plane-quality epsilon must be in [0, 1)");
   const auto t0 = Clock::now();
+  constexpr const char* kStage = "plane quality";
+  opt.budget.check(kStage);
   QualityResult result;
   QualityField field(mesh, opt.resolution);
   const std::vector<Vec3> normals = saff_kuijlaars_points(opt.normals);
@@ -530,6 +553,7 @@ QualityResult quality_planes(const Mesh& mesh, const QualityOptions& opt) {
     const std::size_t b1 = std::min(D, b0 + batch);
     detail::parallel_for(b1 - b0, [&](std::size_t i) {
       const std::size_t d = b0 + i;
+      opt.budget.check(kStage);
       const auto v = field.evaluate(normals[d], offsets);
       std::copy(v.begin(), v.end(), mu.begin() + static_cast<std::ptrdiff_t>(d * K));
     });
@@ -571,6 +595,7 @@ QualityResult quality_planes(const Mesh& mesh, const QualityOptions& opt) {
     return false;
   };
   while (!queue.empty() && static_cast<int>(result.planes.size()) < opt.max_planes) {
+    opt.budget.check(kStage);
     const Entry e = queue.top();
     queue.pop();
     if (e.epoch != dir_epoch[e.d]) continue;  // superseded by a later evaluation of its direction
@@ -596,7 +621,10 @@ QualityResult quality_planes(const Mesh& mesh, const QualityOptions& opt) {
       }
       for (const Entry& f : keep) queue.push(f);
       std::vector<std::vector<double>> fresh(dirs.size());
-      detail::parallel_for(dirs.size(), [&](std::size_t i) { fresh[i] = field.evaluate(normals[dirs[i]], offsets); });
+      detail::parallel_for(dirs.size(), [&](std::size_t i) {
+        opt.budget.check(kStage);
+        fresh[i] = field.evaluate(normals[dirs[i]], offsets);
+      });
       for (std::size_t i = 0; i < dirs.size(); ++i) {
         const std::uint32_t d = dirs[i];
         ++result.reevaluated_directions;

@@ -134,65 +134,68 @@ std::vector<Plane> read_planes_file(const std::string& path) {
 
 namespace {
 
-/// Triangles bucketed by their extent along one axis, so a plane only visits nearby triangles.
-class AxisSweep {
- public:
-  AxisSweep(const Mesh& mesh, int axis, double lo, double hi, int bins)
-      : mesh_(mesh), axis_(axis), lo_(lo), hi_(hi), bins_(bins), buckets_(bins) {
-    for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
-      double a = 1e300, b = -1e300;
-      for (auto vi : mesh.triangles[t]) {
-        a = std::min(a, mesh.vertices[vi][axis]);
-        b = std::max(b, mesh.vertices[vi][axis]);
-      }
-      for (int i = bin(a); i <= bin(b); ++i) buckets_[i].push_back(t);
-    }
+// Same segment orientation as slicer.cpp (start: + to -, end: - to +), with the on-plane
+// vertex counted positive; contribution = n . (start x end).
+double triangle_term(const Mesh& mesh, const std::array<std::uint32_t, 3>& t, int axis, double h) {
+  double d[3];
+  Vec3 p[3];
+  for (int i = 0; i < 3; ++i) {
+    p[i] = mesh.vertices[t[i]];
+    d[i] = p[i][axis] - h;
   }
-  double area(double h) const {
-    double a = 0;
-    for (std::uint32_t t : buckets_[bin(h)]) a += triangle_term(mesh_.triangles[t], h);
-    return 0.5 * a;
+  int si = -1, ei = -1;
+  for (int e = 0; e < 3; ++e) {
+    bool pa = d[e] >= 0, pb = d[(e + 1) % 3] >= 0;
+    if (pa && !pb) si = e;
+    if (!pa && pb) ei = e;
   }
+  if (si < 0 || ei < 0) return 0;
+  auto at = [&](int e) {
+    int a = e, b = (e + 1) % 3;
+    if (t[a] > t[b]) std::swap(a, b);
+    return p[a] + (d[a] / (d[a] - d[b])) * (p[b] - p[a]);
+  };
+  Vec3 c = cross(at(si), at(ei));
+  return c[axis];
+}
 
- private:
-  int bin(double h) const {
-    int i = static_cast<int>((h - lo_) / (hi_ - lo_) * bins_);
-    return std::clamp(i, 0, bins_ - 1);
-  }
-  // Same segment orientation as slicer.cpp (start: + to -, end: - to +), with the on-plane
-  // vertex counted positive; contribution = n . (start x end).
-  double triangle_term(const std::array<std::uint32_t, 3>& t, double h) const {
-    double d[3];
-    Vec3 p[3];
-    for (int i = 0; i < 3; ++i) {
-      p[i] = mesh_.vertices[t[i]];
-      d[i] = p[i][axis_] - h;
+/// Cross-section areas at many heights along one axis. Each triangle adds its term only to the
+/// heights within its own extent (a binary search in the sorted heights), so the cost is the
+/// number of (triangle, height it crosses) pairs plus n log(heights): a long sliver costs what
+/// it crosses, not a copy in every bin of a grid it spans. Per height the terms are summed in
+/// triangle order, as a bucketed sweep would.
+std::vector<double> axis_areas(const Mesh& mesh, int axis, const std::vector<double>& heights, const Budget& budget) {
+  std::vector<std::size_t> order(heights.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return heights[a] < heights[b]; });
+  std::vector<double> sorted(heights.size());
+  for (std::size_t i = 0; i < order.size(); ++i) sorted[i] = heights[order[i]];
+  std::vector<double> sum(heights.size(), 0.0);  // by sorted index
+  for (std::uint32_t t = 0; t < mesh.triangles.size(); ++t) {
+    if ((t & 4095u) == 0) budget.check("sampling");
+    const auto& tri = mesh.triangles[t];
+    double a = 1e300, b = -1e300;
+    for (auto vi : tri) {
+      a = std::min(a, mesh.vertices[vi][axis]);
+      b = std::max(b, mesh.vertices[vi][axis]);
     }
-    int si = -1, ei = -1;
-    for (int e = 0; e < 3; ++e) {
-      bool pa = d[e] >= 0, pb = d[(e + 1) % 3] >= 0;
-      if (pa && !pb) si = e;
-      if (!pa && pb) ei = e;
+    // Only a < h <= b can be crossed (a vertex on the plane counts as positive).
+    const auto first = std::upper_bound(sorted.begin(), sorted.end(), a);
+    const auto last = std::upper_bound(first, sorted.end(), b);
+    for (auto it = first; it != last; ++it) {
+      const std::size_t q = static_cast<std::size_t>(it - sorted.begin());
+      sum[q] += triangle_term(mesh, tri, axis, *it);
     }
-    if (si < 0 || ei < 0) return 0;
-    auto at = [&](int e) {
-      int a = e, b = (e + 1) % 3;
-      if (t[a] > t[b]) std::swap(a, b);
-      return p[a] + (d[a] / (d[a] - d[b])) * (p[b] - p[a]);
-    };
-    Vec3 c = cross(at(si), at(ei));
-    return c[axis_];
   }
-  const Mesh& mesh_;
-  int axis_;
-  double lo_, hi_;
-  int bins_;
-  std::vector<std::vector<std::uint32_t>> buckets_;
-};
+  std::vector<double> out(heights.size());
+  for (std::size_t i = 0; i < order.size(); ++i) out[order[i]] = 0.5 * sum[i];
+  return out;
+}
 
 }  // namespace
 
-std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int phase_samples) {
+std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int phase_samples, const Budget& budget) {
+  budget.check("sampling");
   const BBox3 box = mesh.bounds();
   const int counts[3] = {spec.x, spec.y, spec.z};
   const char* names[3] = {"grid-x", "grid-y", "grid-z"};
@@ -203,12 +206,15 @@ std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int
     if (n <= 0) return;
     const double lo = box.min[axis], hi = box.max[axis];
     const double spacing = (hi - lo) / n;
-    AxisSweep sweep(mesh, axis, lo, hi, std::clamp(static_cast<int>(mesh.triangles.size() / 64), 16, 4096));
+    std::vector<double> heights;
+    for (int j = 0; j < phase_samples; ++j)
+      for (int k = 0; k < n; ++k) heights.push_back(lo + (j + 0.5) / phase_samples * spacing + k * spacing);
+    const std::vector<double> areas = axis_areas(mesh, axis, heights, budget);
     double best_phase = 0.5 * spacing, best_area = -1;
     for (int j = 0; j < phase_samples; ++j) {
       const double phase = (j + 0.5) / phase_samples * spacing;
       double total = 0;
-      for (int k = 0; k < n; ++k) total += sweep.area(lo + phase + k * spacing);
+      for (int k = 0; k < n; ++k) total += areas[static_cast<std::size_t>(j) * n + k];
       // Ties (a box: every phase cuts the same area) go to the phase nearest the centred grid.
       const bool tie = std::fabs(total - best_area) <= 1e-9 * std::max(1.0, std::fabs(best_area));
       if ((total > best_area && !tie) ||

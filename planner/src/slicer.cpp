@@ -67,7 +67,7 @@ double cross_section_area(const Mesh& mesh, const Plane& plane) {
 
 namespace {
 
-std::vector<Ring> slice_loops(const Mesh& mesh, const PlaneFrame& frame) {
+std::vector<Ring> slice_loops(const Mesh& mesh, const PlaneFrame& frame, const Budget& budget) {
   const Plane plane = frame.plane();
   Crossings c{{}, &mesh};
   c.dist.resize(mesh.vertices.size());
@@ -81,7 +81,9 @@ std::vector<Ring> slice_loops(const Mesh& mesh, const PlaneFrame& frame) {
   std::vector<Segment> segs;
   std::unordered_map<EdgeKey, std::size_t> by_start;
   std::pair<std::uint32_t, std::uint32_t> s, e;
-  for (const auto& t : mesh.triangles) {
+  for (std::size_t ti = 0; ti < mesh.triangles.size(); ++ti) {
+    if ((ti & 4095u) == 0) budget.check("slicing");
+    const auto& t = mesh.triangles[ti];
     if (!triangle_segment(c, t, s, e)) continue;
     Segment seg{edge_key(s.first, s.second), edge_key(e.first, e.second),
                 frame.to_2d(c.point(s.first, s.second))};
@@ -90,6 +92,7 @@ std::vector<Ring> slice_loops(const Mesh& mesh, const PlaneFrame& frame) {
   }
   std::vector<Ring> rings;
   for (std::size_t i = 0; i < segs.size(); ++i) {
+    if ((i & 4095u) == 0) budget.check("slicing");
     if (segs[i].used) continue;
     Ring ring;
     std::size_t cur = i;
@@ -112,10 +115,13 @@ std::vector<Ring> slice_loops(const Mesh& mesh, const PlaneFrame& frame) {
 }
 
 // §4.4: the surface within gather_mm of the plane, clipped to that slab and projected.
-std::vector<Ring> gathered_triangles(const Mesh& mesh, const PlaneFrame& frame, double gather_mm) {
+std::vector<Ring> gathered_triangles(const Mesh& mesh, const PlaneFrame& frame, double gather_mm,
+                                     const Budget& budget) {
   const Plane plane = frame.plane();
   std::vector<Ring> out;
-  for (const auto& t : mesh.triangles) {
+  for (std::size_t ti = 0; ti < mesh.triangles.size(); ++ti) {
+    if ((ti & 4095u) == 0) budget.check("slicing");
+    const auto& t = mesh.triangles[ti];
     std::vector<Vec3> poly = {mesh.vertices[t[0]], mesh.vertices[t[1]], mesh.vertices[t[2]]};
     // Clip against both slab planes (Sutherland–Hodgman).
     for (double sign : {1.0, -1.0}) {
@@ -142,12 +148,21 @@ std::vector<Ring> gathered_triangles(const Mesh& mesh, const PlaneFrame& frame, 
 
 }  // namespace
 
-Region slice_mesh(const Mesh& mesh, const PlaneFrame& frame, double gather_mm) {
-  std::vector<Ring> rings = slice_loops(mesh, frame);
+Region slice_mesh(const Mesh& mesh, const PlaneFrame& frame, double gather_mm, const Budget& budget) {
+  std::vector<Ring> rings = slice_loops(mesh, frame, budget);
+  // A loop has a point per crossed triangle: tens of thousands on a finely divided surface or
+  // where slivers meet the plane, most of them (near-)collinear. The polygon clipper's cost grows
+  // faster than linearly in a ring's points (its strictly-simple pass compares a ring's points
+  // pairwise), so the loops are thinned to kSliceMergeTolerance_mm first.
+  for (Ring& r : rings) {
+    budget.check("slicing");
+    if (r.size() > 3) r = simplify_ring(r, kSliceMergeTolerance_mm);
+  }
+  budget.check("slicing");
   if (gather_mm <= 0) return region_from_rings(rings);
   // The section and the surface near the plane, projected; hairline cracks between projected
   // triangles are closed.
-  std::vector<Ring> all = gathered_triangles(mesh, frame, gather_mm);
+  std::vector<Ring> all = gathered_triangles(mesh, frame, gather_mm, budget);
   all.insert(all.end(), rings.begin(), rings.end());
   return union_closed(all, 0.05);
 }

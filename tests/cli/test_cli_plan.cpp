@@ -127,6 +127,22 @@ TEST_F(CliPlan, BadThicknessIsAUsageError) { expect_error(plan("--thickness -1")
 TEST_F(CliPlan, ZeroSizeIsAUsageError) { expect_error(plan("--size 0"), kUsage, "positive"); }
 TEST_F(CliPlan, NegativeScaleIsAUsageError) { expect_error(run_scale("-1"), kUsage, "positive"); }
 TEST_F(CliPlan, UnknownClipModeIsAUsageError) { expect_error(plan("--clip magic"), kUsage, "clip"); }
+TEST_F(CliPlan, ZeroTimeLimitIsAUsageError) { expect_error(plan("--time-limit 0"), kUsage, "--time-limit"); }
+
+TEST_F(CliPlan, ATimeLimitThatRunsOutEndsWithItsCodeAndTheStage) {
+  const Result r = plan("--grid 4 --time-limit 0.000001");
+  expect_error(r, 14, "planning ran out of time in the sampling stage");
+  EXPECT_NE(r.err.find("raise --time-limit"), std::string::npos) << r.err;
+}
+
+TEST_F(CliPlan, AGenerousTimeLimitGivesTheSameDesign) {
+  ASSERT_EQ(plan("--grid 4").exit_code, 0);
+  const std::string without = cli_support::slurp(design());
+  fs::remove(design());
+  const Result r = plan("--grid 4 --time-limit 600");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(cli_support::slurp(design()), without);
+}
 
 TEST_F(CliPlan, MissingPlanesFileIsUnreadable) {
   expect_error(plan("--planes-file " + shell_quote((dir_ / "nope.txt").string())), kFileUnreadable, "nope.txt");

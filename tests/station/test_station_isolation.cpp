@@ -171,6 +171,23 @@ TEST(StationIsolation, ALayoutOverPlanSecondsIsStoppedAtTheDeadline) {
   expect_no_child_left();
 }
 
+TEST(StationIsolation, APlanOverPlanSecondsEndsItselfBeforeTheKill) {
+  station_test::Scratch s;
+  Config c = config_in(s.dir());
+  c.limits.plan_seconds = 4;
+  Station st(c);
+  // Many seconds of construction: the planner's own budget (the limit less a margin) ends it
+  // with the stage it reached, before the station's wall clock would kill the worker.
+  const std::int64_t id = st.submit(elephant({{"grid", "24"}, {"beam", "32"}, {"nest-time", "1"}}));
+  ASSERT_TRUE(wait_state(st, id, JobState::failed, 60)) << job_state_name(st.job(id).state) << ": " << st.job(id).message;
+  const std::string m = st.job(id).message;
+  EXPECT_TRUE(has(m, "planning ran out of time in the construction stage")) << m;
+  EXPECT_TRUE(has(m, "limits.plan_seconds")) << m;
+  EXPECT_TRUE(has(m, "4 s")) << m;
+  EXPECT_FALSE(has(m, "longer than the station's limit")) << "killed instead of ending itself: " << m;
+  expect_no_child_left();
+}
+
 class StationWorkerSignal : public testing::TestWithParam<int> {};
 
 TEST_P(StationWorkerSignal, AKilledWorkerFailsItsJobAndTheNextIsPlanned) {

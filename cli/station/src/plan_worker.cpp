@@ -7,6 +7,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -181,9 +182,24 @@ json plan_mesh(const PlanRequest& r, Answer& answer, Clock::time_point t0) {
   const Mesh mesh = load_mesh(r.input, s.mesh, &report);
   s.plan.progress = [&](const std::string& stage, double f) {
     answer.progress(stage, f);
-    return true;  // the station's wall clock ends a job that takes too long
+    return true;
   };
-  PlanResult p = plan(mesh, s.plan);
+  // Planning ends itself, with a message naming its stage, a margin before the station's wall
+  // clock would kill this worker (which stays the backstop, and bounds the layout too).
+  const double left_s = r.plan_seconds - std::chrono::duration<double>(Clock::now() - t0).count();
+  const double margin_s = std::max(1.0, 0.1 * r.plan_seconds);
+  s.plan.budget = Budget(std::max(0.1, left_s - margin_s), "the station's limits.plan_seconds");
+  PlanResult p = [&] {
+    try {
+      return plan(mesh, s.plan);
+    } catch (const Error& e) {
+      if (e.code() != ExitCode::time_limit) throw;
+      std::ostringstream m;
+      m << e.what() << " (the station's limit is " << r.plan_seconds << " s for the whole job; planning stops "
+        << margin_s << " s before it to end cleanly)";
+      throw Error(ExitCode::time_limit, m.str());
+    }
+  }();
   p.design.source.mesh = r.name;
   p.design.source.triangles = mesh.triangles.size();
   p.design.source.transform = report.transform;

@@ -22,6 +22,7 @@ enum class ExitCode : int {
   machine_error = 11,    ///< the machine (or its simulator) reported an error or alarm, or stalled
   device_error = 12,     ///< a device cannot be opened, is busy, was lost, or stopped answering
   interrupted = 13,      ///< the operator aborted a cut (the job can be resumed)
+  time_limit = 14,       ///< planning ran out of its time budget (--time-limit, the station's limits.plan_seconds)
 };
 
 /// An error a user can act on: the message says the file, the problem and the fix.

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "crdbrd/planner/budget.hpp"
 #include "crdbrd/planner/design.hpp"
 #include "crdbrd/planner/mesh.hpp"
 #include "crdbrd/planner/quality.hpp"
@@ -41,6 +42,10 @@ struct PlanOptions {
   std::vector<int> forced_order;
   /// Progress callback (stage name, fraction 0..1); return false to cancel.
   std::function<bool(const std::string&, double)> progress;
+  /// Wall-clock budget of the whole plan, checked inside every stage (plane quality, sampling,
+  /// slicing, construction) on every thread: when it runs out plan() throws Error(time_limit)
+  /// naming the stage. Default: no limit.
+  Budget budget;
 };
 
 /// Wall-clock seconds spent in each stage.
@@ -61,7 +66,8 @@ struct PlanResult {
 };
 
 /// Samples planes, slices, and builds the constructible model (§4, §5). Throws Error(plan_failed)
-/// when not a single piece can be made, Error(usage) for contradictory options.
+/// when not a single piece can be made, Error(usage) for contradictory options, Error(time_limit)
+/// when options.budget runs out.
 PlanResult plan(const Mesh& mesh, const PlanOptions& options);
 
 }  // namespace crdbrd

@@ -54,6 +54,10 @@ Region clip_half_plane(const Region& a, Vec2 point, Vec2 normal);
 /// Douglas–Peucker simplification of every ring: no vertex moves the outline by more than
 /// tolerance_mm; rings that collapse are dropped. The result is re-normalised (booleans).
 Region simplify(const Region& a, double tolerance_mm);
+/// Douglas–Peucker on one ring (no boolean afterwards): anchored at vertex 0 and the vertex
+/// farthest from it; no point of the ring is farther than tolerance_mm from the result.
+/// Linear-ish in the ring's size (an explicit stack, no recursion depth to exhaust).
+Ring simplify_ring(const Ring& ring, double tolerance_mm);
 /// Convex polygon (counter-clockwise) as a region.
 Region convex_region(const std::vector<Vec2>& points);
 

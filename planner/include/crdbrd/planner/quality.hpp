@@ -29,6 +29,7 @@
 #include <memory>
 #include <vector>
 
+#include "crdbrd/planner/budget.hpp"
 #include "crdbrd/planner/geometry.hpp"
 #include "crdbrd/planner/mesh.hpp"
 
@@ -93,6 +94,8 @@ struct QualityOptions {
   double coverage_target = 0.99;  ///< stop when this fraction of the surface is covered
   /// Progress (fraction 0..1 of the full-space evaluation); return false to cancel (throws Error(interrupted)).
   std::function<bool(double)> progress;
+  /// Checked per direction and per selection step (stage "plane quality"): Error(time_limit).
+  Budget budget;
 };
 
 struct QualityPlane {

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "crdbrd/planner/budget.hpp"
 #include "crdbrd/planner/geometry.hpp"
 #include "crdbrd/planner/mesh.hpp"
 
@@ -44,6 +45,8 @@ std::vector<Plane> read_planes_file(const std::string& path);
 
 /// §6.1: per axis, `count` equidistant planes (spacing = extent / count) whose common phase is
 /// chosen by sweeping for the largest total cross-section area. `phase_samples` phases are tried.
-std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int phase_samples = 64);
+/// Checks `budget` (stage "sampling"): throws Error(time_limit) when it runs out.
+std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int phase_samples = 64,
+                                     const Budget& budget = {});
 
 }  // namespace crdbrd
