@@ -46,6 +46,7 @@ struct PlanArgs {
   int beam = 3;
   std::string clip = "exact";
   bool no_refill = false;
+  bool allow_self_intersections = false;
   double time_limit_s = 0;  // seconds of planning, 0 = no limit
   bool quiet = false;
 };
@@ -71,7 +72,7 @@ CLI::Validator non_negative() { return number_above_zero(true); }
 
 /// Plan options; `make` shares them but has its own -o (the job folder).
 void add_plan_options(CLI::App& cmd, PlanArgs& a, bool design_output) {
-  cmd.add_option("mesh", a.mesh, "Closed triangle mesh: OFF, STL (ASCII/binary), OBJ or PLY")
+  cmd.add_option("mesh", a.mesh, "Closed triangle mesh: OFF, STL (ASCII/binary), OBJ, PLY or 3MF")
       ->default_str(CRDBRD_DEFAULT_MESH);
   if (design_output)
     cmd.add_option("-o,--output", a.output, "Design file to write (JSON, written atomically)")->capture_default_str();
@@ -109,6 +110,9 @@ void add_plan_options(CLI::App& cmd, PlanArgs& a, bool design_output) {
   cmd.add_option("--time-limit", a.time_limit_s,
                  "Stop planning after S seconds (wall clock), in whichever stage, with exit code 14")
       ->check(positive());
+  cmd.add_flag("--allow-self-intersections", a.allow_self_intersections,
+               "Plan even a crumpled surface (crossing itself on 5 % or more of its triangles; refused by "
+               "default), with a warning; a few local self-intersections are planned with a warning anyway");
   cmd.add_flag("-q,--quiet", a.quiet, "Print only errors");
 }
 
@@ -121,6 +125,7 @@ Design plan_design(PlanArgs& a, const std::string& design_path) {
   MeshLoadOptions lo;
   if (a.scale > 0) lo.scale = a.scale;
   else lo.size_mm = a.size_mm;
+  lo.allow_self_intersections = a.allow_self_intersections;
   MeshReport report;
   Mesh mesh = load_mesh(a.mesh, lo, &report);
   for (const auto& w : report.warnings) std::cerr << "crdbrd: warning: " << a.mesh << ": " << w << "\n";

@@ -135,7 +135,7 @@ nlohmann::json answer(const station::HttpReply& r) {
 
 CLI::App* add_submit_command(CLI::App& app, StationClientArgs& a) {
   CLI::App* cmd = app.add_subcommand("submit", "Send a mesh to a station's queue (it waits there for the operator's start)");
-  cmd->add_option("mesh", a.mesh, "Closed triangle mesh (OFF, STL, OBJ, PLY), or a job folder from crdbrd make / layout")
+  cmd->add_option("mesh", a.mesh, "Closed triangle mesh (OFF, STL, OBJ, PLY, 3MF), or a job folder from crdbrd make / layout")
       ->required();
   add_client_options(*cmd, a);
   cmd->add_option("--name", a.name, "Name in the queue (default: the mesh's file name)");

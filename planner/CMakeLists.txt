@@ -4,4 +4,4 @@ file(GLOB PLANNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cp
 crdbrd_library(planner ${PLANNER_SOURCES})
 target_link_libraries(crdbrd_planner
   PUBLIC Threads::Threads
-  PRIVATE CGAL::CGAL nlohmann_json::nlohmann_json PkgConfig::POLYCLIPPING)
+  PRIVATE CGAL::CGAL nlohmann_json::nlohmann_json PkgConfig::POLYCLIPPING crdbrd_lib3mf)  # lib3mf: mesh_3mf.cpp only

@@ -24,6 +24,7 @@ PACKAGES=(
   hp2xx                                # tests read the HPGL programs back with an independent reader
   libserialport-dev libusb-1.0-0-dev   # device: serial port listing and settings, USB cutters
   libsqlite3-dev                       # station: the job store (Boost.Beast/Asio come with libboost-dev)
+  lib3mf-dev                           # planner: 3MF mesh input (lib3mf 1.8)
   chromium                             # tests: the station's operator page in a real browser (headless)
 )
 # The G-code programs are read back by cncjs' gcode-toolpath (npm) in the tests: Node.js and npm

@@ -57,6 +57,8 @@ class Text {
       p_ += 3;  // UTF-8 byte order mark
   }
   bool eof() const { return p_ >= e_; }
+  /// Bytes from the cursor to the end of the text.
+  std::size_t remaining() const { return static_cast<std::size_t>(e_ - p_); }
   std::size_t line() const { return line_; }
   char peek() const { return p_ < e_ ? *p_ : '\0'; }
 

@@ -39,11 +39,11 @@ RawMesh read_off(std::string_view data, const std::string& path) {
     t.token();
     if (prefix.find('4') != std::string_view::npos)
       fail(ExitCode::bad_format, path,
-           "4-dimensional OFF (" + std::string(head) + ") is not supported; save the mesh as 3D OFF, STL, OBJ or PLY");
+           "4-dimensional OFF (" + std::string(head) + ") is not supported; save the mesh as 3D OFF, STL, OBJ, PLY or 3MF");
     t.skip_blank();
     if (t.peek_token() == "BINARY")
       fail(ExitCode::bad_format, path,
-           "binary OFF is not supported; save the mesh as ASCII OFF, or as STL, OBJ or PLY");
+           "binary OFF is not supported; save the mesh as ASCII OFF, or as STL, OBJ, PLY or 3MF");
     if (prefix.find('n') != std::string_view::npos) {
       std::int64_t dim = 0;
       t.skip_space('#');
@@ -64,14 +64,40 @@ RawMesh read_off(std::string_view data, const std::string& path) {
       fail(ExitCode::bad_format, path,
            "OFF file ends before its header gives the number of " + std::string(what) + redo);
     std::int64_t v = 0;
-    if (!t.integer(v, '#') || v < 0 || v > std::int64_t{kNone - 1})
+    const std::size_t line = t.line();
+    const std::string_view tok = t.peek_token();
+    if (!t.integer(v, '#')) {
+      // A number too large for 64 bits is still a count: say so rather than "expected a number".
+      const bool digits = !tok.empty() && tok.find_first_not_of("+0123456789") == std::string_view::npos;
       fail(ExitCode::bad_format, path,
-           at_line(t.line()) + "expected the number of " + what + " in the OFF header, found " +
-               quoted(t.peek_token()) + redo);
+           at_line(line) + (digits ? "the OFF header declares " + std::string(tok) + " " + what +
+                                         ", far more than any file holds; the count is wrong" + redo
+                                   : "expected the number of " + std::string(what) + " in the OFF header, found " +
+                                         quoted(tok) + redo));
+    }
+    if (v < 0)
+      fail(ExitCode::bad_format, path,
+           at_line(line) + "the OFF header declares a negative number of " + what + " (" + std::to_string(v) + ")" + redo);
     return v;
   };
+  // Every vertex line holds at least "0 0 0\n" (6 bytes), every face line "3 0 1 2\n" (8 bytes);
+  // the last line may lack its newline. A count the rest of the file cannot hold is refused at once.
   const std::int64_t nv = read_count("vertices");
+  check_count_fits(path, at_line(t.line()) + "the OFF header", static_cast<std::uint64_t>(nv), "vertex", 6,
+                   t.remaining(), 1, redo);
   const std::int64_t nf = read_count("faces");
+  const std::uint64_t need = 6 * static_cast<std::uint64_t>(nv) + 8 * static_cast<std::uint64_t>(nf);
+  if (static_cast<std::uint64_t>(nf) > (t.remaining() + 1) / 8 || need > t.remaining() + 1)
+    fail(ExitCode::bad_format, path,
+         at_line(t.line()) + "the OFF header declares " + count_of(static_cast<std::uint64_t>(nv), "vertex") +
+             " and " + count_of(static_cast<std::uint64_t>(nf), "face") + " but only " +
+             count_of(t.remaining(), "byte") + " follow (they need at least " +
+             (static_cast<std::uint64_t>(nf) > (t.remaining() + 1) / 8 ? "8 bytes a face" : group(need - 1) + " bytes") +
+             "): the counts are wrong or the file is truncated" + redo);
+  if (nv > std::int64_t{kNone - 1})
+    fail(ExitCode::bad_format, path,
+         "the OFF header declares " + count_of(static_cast<std::uint64_t>(nv), "vertex") + "; crdbrd reads at most " +
+             group(kNone - 1) + redo);
   if (!t.at_eol('#')) {
     std::int64_t ne = 0;
     if (!t.integer(ne, '#'))

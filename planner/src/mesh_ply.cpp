@@ -184,6 +184,31 @@ RawMesh read_ply(std::string_view data, const std::string& path) {
   }
   if (!vertex_el) fail(ExitCode::bad_format, path, "PLY file has no 'vertex' element" + redo);
 
+  // Every count must fit in what follows the header: an ASCII value takes at least 2 bytes (a
+  // digit and a separator; the last one may lack its newline), a binary one its size (a list at
+  // least its count). Refused at once, before a loop over a count of 10^12 could start.
+  {
+    const std::uint64_t left = data.size() - body, slack = enc == Enc::ascii ? 1 : 0;
+    std::uint64_t need = 0;
+    std::string declared;
+    for (const PlyElement& el : elements) {
+      std::uint64_t min_bytes = 0;
+      for (const PlyProperty& prop : el.props)
+        min_bytes += enc == Enc::ascii ? 2 : ply_size(prop.is_list() ? prop.count_type : prop.type);
+      // An element without properties holds no data, but each of its instances is still a line
+      // of ASCII PLY (binary: nothing): no file has more of them than it has bytes.
+      check_count_fits(path, "the PLY header", el.count, el.name, std::max<std::uint64_t>(min_bytes, 1), left,
+                       slack, redo);
+      need += el.count * min_bytes;  // no overflow: each term is at most `left`
+      if (min_bytes > 0 && el.count > 0) declared += (declared.empty() ? "" : ", ") + count_of(el.count, el.name);
+      if (need > left + slack)
+        fail(ExitCode::bad_format, path,
+             "the PLY header declares " + declared + " but only " + count_of(left, "byte") +
+                 " follow it (they need at least " + group(need - slack) +
+                 "): the counts are wrong or the file is truncated" + redo);
+    }
+  }
+
   RawMesh m;
   m.format = enc == Enc::ascii ? "ply-ascii" : "ply-binary";
   const std::size_t plausible = (data.size() - body) / 2 + 1;
@@ -220,6 +245,7 @@ RawMesh read_ply(std::string_view data, const std::string& path) {
     auto line_of = [&] { return " (line " + std::to_string(line0 + t.line()) + ")"; };
     for (const PlyElement& el : elements) {
       const bool is_vertex = &el == vertex_el, is_face = &el == face_el;
+      if (el.props.empty()) continue;  // an element without properties holds no data at all
       for (std::uint64_t i = 0; i < el.count; ++i) {
         Vec3 v;
         for (std::size_t pi = 0; pi < el.props.size(); ++pi) {

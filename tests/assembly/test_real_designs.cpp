@@ -15,6 +15,8 @@
 #include <vector>
 #include <unistd.h>
 
+#include <nlohmann/json.hpp>
+
 #include "assembly_check.hpp"
 
 namespace fs = std::filesystem;
@@ -80,6 +82,9 @@ TEST_P(RealDesign, PlannerDesignIsConstructible) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   const fs::path design = dir / "design.json", log = dir / "plan.log";
+  // CGAL's cow, camel, bull, man, diplodocus and ChineseDragon-10kv intersect themselves a little:
+  // planned by default with a warning (the planner reads them as the union of their parts, which
+  // the check's winding number does too).
   std::string cmd = quote(bin) + " plan " + quote(mesh.string()) + " " + c.options + " --size 200 -o " +
                     quote(design.string()) + " > " + quote(log.string()) + " 2>&1";
   int st = std::system(cmd.c_str());
@@ -90,6 +95,9 @@ TEST_P(RealDesign, PlannerDesignIsConstructible) {
     return;
   }
   ASSERT_EQ(code, 0) << cmd << "\n" << slurp(log);
+  for (const char* si : {"cow.off", "camel.off", "bull.off", "man.off", "diplodocus.off", "ChineseDragon-10kv.off"})
+    if (mesh_name == si)
+      EXPECT_NE(slurp(log).find("the surface intersects itself"), std::string::npos) << slurp(log);
   ASSERT_TRUE(fs::exists(design)) << "planner exited 0 but wrote no " << design;
 
   assembly_check::Result r = assembly_check::check_design_file(design.string(), mesh.string());
@@ -127,6 +135,13 @@ std::vector<Case> cases() {
   out.push_back({"cow.off", "--grid 0x3x3 --plane 5,7,7,22 --thickness 6", "cow_oblique_thick"});
   out.push_back({"camel.off", "--grid 3x5x0 --plane -2,-1,-2,-18 --plane 0,-7,-6,-7", "camel_oblique2"});
   out.push_back({"bunny00.off", "--grid 3x4x1 --plane 1,8,-6,-11 --plane 0,-7,9,26 --thickness 2", "bunny00_oblique"});
+  // Meshes that load only after a repair (issue 16): diplodocus.off (two non-manifold edges cut
+  // apart, cracks closed; self-intersecting), ChineseDragon-10kv.off (two tiny holes filled;
+  // self-intersecting). The check reads the file as it is, holes open: a design of a mesh with
+  // larger patched holes (pig.off, 1 % of its surface) has samples in the patch, which the check
+  // rightly finds outside the file's surface, so such meshes are not among these cases.
+  out.push_back({"diplodocus.off", "--grid 4", "diplodocus_repaired_grid4"});
+  out.push_back({"ChineseDragon-10kv.off", "--grid 4", "chinesedragon_repaired_grid4"});
   return out;
 }
 
@@ -158,6 +173,39 @@ std::vector<Case> random_cases() {
     out.push_back({mesh, o, "random" + std::to_string(i) + "_" + fs::path(mesh).stem().string(), true});
   }
   return out;
+}
+
+/// The containment check must catch a real design whose piece was moved out of the solid: plan
+/// elephant.off, then move the largest piece 40 mm within its own plane (along u, the direction in
+/// which the elephant is at most 200 mm) and the check must name it as outside the mesh.
+TEST(RealDesignContainment, PieceMovedOutwardIsCaught) {
+  const std::string data = env("CRDBRD_TEST_DATA", kDataDefault), bin = env("CRDBRD_BIN", kBinDefault);
+  ASSERT_FALSE(data.empty() || bin.empty()) << "run through ctest";
+  const fs::path mesh = fs::path(data) / "elephant.off";
+  ASSERT_TRUE(fs::exists(mesh)) << mesh;
+  const fs::path dir = fs::temp_directory_path() / ("crdbrd_real_moved_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path design = dir / "design.json", moved = dir / "moved.json";
+  const std::string cmd = quote(bin) + " plan " + quote(mesh.string()) + " --grid 4 --size 200 -q -o " +
+                          quote(design.string()) + " > " + quote((dir / "plan.log").string()) + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir / "plan.log");
+  assembly_check::Result ok = assembly_check::check_design_file(design.string(), mesh.string());
+  ASSERT_TRUE(ok.ok) << assembly_check::report(ok);
+
+  nlohmann::json j;
+  std::ifstream(design) >> j;
+  std::size_t largest = 0;
+  for (std::size_t i = 0; i < j["pieces"].size(); ++i)
+    if (j["pieces"][i]["outline"].size() > j["pieces"][largest]["outline"].size()) largest = i;
+  nlohmann::json& piece = j["pieces"][largest];
+  for (int k = 0; k < 3; ++k) piece["origin"][k] = piece["origin"][k].get<double>() + 40 * piece["u"][k].get<double>();
+  std::ofstream(moved) << j.dump();
+  assembly_check::Options no_joints;  // only containment matters here; collisions may fail too
+  assembly_check::Result bad = assembly_check::check_design_file(moved.string(), mesh.string(), no_joints);
+  EXPECT_FALSE(bad.ok);
+  EXPECT_TRUE(bad.has(assembly_check::Kind::OutsideMesh, piece["id"].get<int>())) << assembly_check::report(bad);
+  EXPECT_GT(bad.samples_outside, 0u);
+  fs::remove_all(dir);
 }
 
 INSTANTIATE_TEST_SUITE_P(RandomOptions, RealDesign, ::testing::ValuesIn(random_cases()),

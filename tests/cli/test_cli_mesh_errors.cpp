@@ -3,7 +3,9 @@
 // leave no design file behind. The program is $CRDBRD_BIN (set by CTest).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdint>
+#include <map>
 #include <filesystem>
 #include <string>
 
@@ -110,12 +112,84 @@ TEST_F(CliMeshErrors, OpenBoundary) {
   expect_failure(write("open.off", off), kBadMesh, "4 boundary edges");
 }
 
-TEST_F(CliMeshErrors, NonManifoldEdge) {
-  // Two tetrahedra sharing only the edge 0-1.
-  expect_failure(write("bowtie.off",
-                       "OFF\n6 8 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 -1 -1\n0 -1 0\n"
-                       "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n3 0 1 4\n3 0 5 1\n3 0 4 5\n3 1 5 4\n"),
-                 kBadMesh, "non-manifold");
+TEST_F(CliMeshErrors, NonManifoldEdgeIsRepairedWithAWarning) {
+  // Two tetrahedra sharing only the edge 0-1: cut apart there (issue 16), one is kept.
+  const Result r = plan(write("bowtie.off",
+                              "OFF\n6 8 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 -1 -1\n0 -1 0\n"
+                              "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n3 0 1 4\n3 0 5 1\n3 0 4 5\n3 1 5 4\n"),
+                        "");
+  EXPECT_NE(r.err.find("warning: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("repaired 1 non-manifold edge"), std::string::npos) << r.err;
+  EXPECT_NE(r.exit_code, kBadMesh) << r.err;
+}
+
+TEST_F(CliMeshErrors, CrumpledSelfIntersectionRefusedUnlessAllowed) {
+  // A cube whose top corner (2,2,2) is pulled down through the bottom face to (1.5,1.5,-1): of
+  // its 12 triangles, more than 5 % cross each other.
+  std::string off = "OFF\n8 12 0\n0 0 0\n2 0 0\n0 2 0\n2 2 0\n0 0 2\n2 0 2\n0 2 2\n1.5 1.5 -1\n"
+                    "3 0 2 3\n3 0 3 1\n3 4 5 7\n3 4 7 6\n3 0 1 5\n3 0 5 4\n"
+                    "3 2 6 7\n3 2 7 3\n3 0 4 6\n3 0 6 2\n3 1 3 7\n3 1 7 5\n";
+  const std::string mesh = write("poked.off", off);
+  expect_failure(mesh, kBadMesh, "the surface intersects itself");
+  expect_failure(mesh, kBadMesh, "the surface is crumpled");
+  const Result r = plan(mesh, "--allow-self-intersections");
+  EXPECT_NE(r.err.find("planned anyway (--allow-self-intersections)"), std::string::npos) << r.err;
+  EXPECT_NE(r.exit_code, kBadMesh) << r.err;
+}
+
+/// A 10 mm cube with each face an n x n grid of triangle pairs; the top face's grid vertex (i, j)
+/// is moved to `poke`.
+std::string grid_cube_off(int n, int i, int j, const std::string& poke) {
+  std::string v, f;
+  int nv = 0, nf = 0;
+  const double h = 10.0 / n;
+  // Vertices on the cube's surface, numbered once each.
+  std::map<std::array<int, 3>, int> id;
+  auto vertex = [&](int x, int y, int z) {
+    auto [it, fresh] = id.emplace(std::array<int, 3>{x, y, z}, nv);
+    if (fresh) {
+      ++nv;
+      v += (z == n && x == i && y == j) ? poke + "\n"
+                                          : std::to_string(x * h) + " " + std::to_string(y * h) + " " +
+                                                std::to_string(z * h) + "\n";
+    }
+    return it->second;
+  };
+  // Face `axis` at `side` (0 or n), corners ordered so the normal points outward.
+  for (int axis = 0; axis < 3; ++axis)
+    for (int side : {0, n})
+      for (int a = 0; a < n; ++a)
+        for (int b = 0; b < n; ++b) {
+          auto at = [&](int p, int q) {
+            std::array<int, 3> c{};
+            c[axis] = side;
+            c[(axis + 1) % 3] = p;
+            c[(axis + 2) % 3] = q;
+            return vertex(c[0], c[1], c[2]);
+          };
+          int q[4] = {at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1)};
+          if (side == 0) std::swap(q[1], q[3]);
+          f += "3 " + std::to_string(q[0]) + " " + std::to_string(q[1]) + " " + std::to_string(q[2]) + "\n";
+          f += "3 " + std::to_string(q[0]) + " " + std::to_string(q[2]) + " " + std::to_string(q[3]) + "\n";
+          nf += 2;
+        }
+  return "OFF\n" + std::to_string(nv) + " " + std::to_string(nf) + " 0\n" + v + f;
+}
+
+TEST_F(CliMeshErrors, LocalSelfIntersectionIsPlannedWithAWarning) {
+  // 600 triangles; one vertex of the top face pushed through the bottom: a few crossing pairs.
+  const std::string mesh = write("dent.off", grid_cube_off(5, 2, 3, "4.5 6.5 -2"));
+  const Result r = plan(mesh, "--grid 2");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("the surface intersects itself: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("slices follow the union of the overlapping parts"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("planned anyway"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(out()));
+  // Unpoked, the same cube plans without that warning.
+  const Result clean = plan(write("cube.off", grid_cube_off(5, 2, 3, "4 6 10")), "--grid 2");
+  EXPECT_EQ(clean.exit_code, 0) << clean.err;
+  EXPECT_EQ(clean.err.find("intersects itself"), std::string::npos) << clean.err;
 }
 
 TEST_F(CliMeshErrors, SizeAndScaleTogether) {

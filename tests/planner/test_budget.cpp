@@ -36,23 +36,7 @@ Mesh sphere(int levels, double r) {
   m.triangles = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
                  {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
                  {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> mid;
-    auto midpoint = [&](std::uint32_t a, std::uint32_t b) {
-      auto [it, fresh] = mid.emplace(std::minmax(a, b), static_cast<std::uint32_t>(m.vertices.size()));
-      if (fresh) m.vertices.push_back(0.5 * (m.vertices[a] + m.vertices[b]));
-      return it->second;
-    };
-    std::vector<std::array<std::uint32_t, 3>> next;
-    for (const auto& t : m.triangles) {
-      const std::uint32_t ab = midpoint(t[0], t[1]), bc = midpoint(t[1], t[2]), ca = midpoint(t[2], t[0]);
-      next.push_back({t[0], ab, ca});
-      next.push_back({ab, t[1], bc});
-      next.push_back({ca, bc, t[2]});
-      next.push_back({ab, bc, ca});
-    }
-    m.triangles = std::move(next);
-  }
+  for (int l = 0; l < levels; ++l) test_support::split_in_four(m);
   for (Vec3& v : m.vertices) v = (r / norm(v)) * v;
   return m;
 }

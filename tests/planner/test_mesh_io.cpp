@@ -17,6 +17,7 @@
 
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/mesh.hpp"
+#include "mesh_file_test.hpp"
 #include "test_support.hpp"
 
 namespace crdbrd {
@@ -214,32 +215,9 @@ std::string to_ply_binary(const Soup& s, bool big_endian) {
 // ------------------------------------------------------------------------------------------------
 // Fixture: a fresh temporary directory per test.
 
-class MeshIo : public ::testing::Test {
- protected:
-  void SetUp() override {
-    std::string tmpl = (fs::temp_directory_path() / "crdbrd_mesh_io_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(tmpl.data()), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::permissions(dir_, fs::perms::owner_all, ec);
-    for (const auto& e : fs::directory_iterator(dir_, ec)) fs::permissions(e.path(), fs::perms::owner_all, ec);
-    fs::remove_all(dir_, ec);
-  }
-  std::string write(const std::string& name, const std::string& content) {
-    const std::string path = (dir_ / name).string();
-    std::ofstream(path, std::ios::binary) << content;
-    return path;
-  }
-  fs::path dir_;
-};
-
-MeshLoadOptions in_file_units() {
-  MeshLoadOptions o;
-  o.center = false;
-  return o;
-}
+class MeshIo : public mesh_test::MeshFileTest {};
+using mesh_test::has_warning;
+using mesh_test::in_file_units;
 
 /// Loads `path` expecting an Error with `code` whose message names the file and contains `phrase`.
 ::testing::AssertionResult fails_with(const std::string& path, ExitCode code, const std::string& phrase,
@@ -260,12 +238,6 @@ MeshLoadOptions in_file_units() {
     return ::testing::AssertionFailure() << "not a crdbrd::Error: " << e.what();
   }
   return ::testing::AssertionFailure() << "loaded without error";
-}
-
-bool has_warning(const MeshReport& r, const std::string& phrase) {
-  for (const auto& w : r.warnings)
-    if (w.find(phrase) != std::string::npos) return true;
-  return false;
 }
 
 std::string warnings(const MeshReport& r) {
@@ -594,7 +566,7 @@ TEST_F(MeshIo, GarbageWithAMeshExtension) {
   EXPECT_TRUE(fails_with(write("g.stl", "hello world\n"), ExitCode::bad_format, "too short for a binary STL"));
   EXPECT_TRUE(fails_with(write("g.ply", "hello world\n"), ExitCode::bad_format, "PLY header line 1: expected 'ply'"));
   EXPECT_TRUE(fails_with(write("g.obj", "v 1 2 3\n!!\n"), ExitCode::bad_format, "line 2: unexpected '!!'"));
-  EXPECT_TRUE(fails_with(write("g2.off", "OFF\n8 12 0\n1 2 3\nfoo bar baz\n"), ExitCode::bad_format,
+  EXPECT_TRUE(fails_with(write("g2.off", "OFF\n2 0 0\n1 2 3\nfoo bar baz\n"), ExitCode::bad_format,
                          "line 4: expected a coordinate of vertex 1, found 'foo'"));
   EXPECT_TRUE(fails_with(write("g3.stl", "solid x\nfacet normal 0 0 1\n outer loop\n vertex 1 2 3\n bogus\n"),
                          ExitCode::bad_format, "line 5: expected 'vertex' or 'endloop', found 'bogus'"));
@@ -603,7 +575,9 @@ TEST_F(MeshIo, GarbageWithAMeshExtension) {
 
 TEST_F(MeshIo, TruncatedFiles) {
   const std::string off = to_off(cube());
-  EXPECT_TRUE(fails_with(write("t1.off", off.substr(0, off.size() - 30)), ExitCode::bad_format,
+  // Cut inside the last face (a cut that leaves too few bytes for the counts is refused at once:
+  // test_mesh_limits.cpp).
+  EXPECT_TRUE(fails_with(write("t1.off", off.substr(0, off.size() - 12)), ExitCode::bad_format,
                          "truncated: the header says 8 vertices and 6 faces but the file ends after"));
   const std::string stl = to_stl_binary(triangulated(cube()));
   EXPECT_TRUE(fails_with(write("t2.stl", stl.substr(0, 600)), ExitCode::bad_format,
@@ -631,7 +605,7 @@ TEST_F(MeshIo, CountsThatDoNotMatch) {
   std::string ply = to_ply_ascii(cube());
   EXPECT_TRUE(fails_with(write("more.ply", ply + "1 2 3\n"), ExitCode::bad_format,
                          "the counts in the header do not match"));
-  EXPECT_TRUE(fails_with(write("short.off", "OFF\n4 4 0\n0 0 0\n1 0\n"), ExitCode::bad_format,
+  EXPECT_TRUE(fails_with(write("short.off", "OFF\n2 0 0\n0 0 0\n1 0\n"), ExitCode::bad_format,
                          "vertex 1 has only 2 coordinates"));
   EXPECT_TRUE(fails_with(write("face.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n4 0 1 2\n"), ExitCode::bad_format,
                          "face 0 should have 4 vertex indices but has 3"));
@@ -702,7 +676,13 @@ TEST_F(MeshIo, NonManifoldEdges) {
   s.f.push_back({0, 5, 1});
   s.f.push_back({0, 4, 5});
   s.f.push_back({1, 5, 4});
-  EXPECT_TRUE(fails_with(write("nm.off", to_off(s)), ExitCode::bad_mesh, "1 non-manifold edge shared by more than two"));
+  // Repaired: cut apart along the edge, the tetrahedra are two components and one is kept.
+  MeshReport r;
+  const Mesh m = load_mesh(write("nm.off", to_off(s)), in_file_units(), &r);
+  EXPECT_TRUE(has_warning(r, "repaired 1 non-manifold edge shared by more than two triangles")) << warnings(r);
+  EXPECT_EQ(r.nonmanifold_edges_repaired, 1u);
+  EXPECT_EQ(r.components, 2u);
+  EXPECT_EQ(m.triangles.size(), 4u);
 }
 
 TEST_F(MeshIo, NotOrientable) {
@@ -751,12 +731,13 @@ TEST(MeshIoRealMeshes, ClosedMeshesLoadWithPositiveVolume) {
     const char* file;
     std::size_t triangles;
   };
-  // Counts as in the files. cow.off has one pair of coincident vertices, welded (warning).
+  // Counts as in the files. cow.off has one pair of coincident vertices, welded (warning). cow.off
+  // and camel.off intersect themselves a little (test_mesh_repair.cpp): planned with a warning.
   for (const Case& c : {Case{"elephant.off", 5558}, Case{"bunny00.off", 75408}, Case{"armadillo.off", 52000},
                         Case{"cow.off", 5804}, Case{"camel.off", 19536}, Case{"sphere.ply", 320},
                         Case{"sphere.stl", 320}, Case{"sphere.off", 320}}) {
     MeshReport r;
-    const Mesh m = load_mesh((fs::path(dir) / c.file).string(), MeshLoadOptions{}, &r);
+    const Mesh m = load_mesh((fs::path(dir) / c.file).string(), {}, &r);
     EXPECT_EQ(m.triangles.size(), c.triangles) << c.file;
     EXPECT_EQ(r.file_triangles, c.triangles) << c.file;
     EXPECT_EQ(r.components, 1u) << c.file;
@@ -785,8 +766,13 @@ TEST(MeshIoRealMeshes, KnownProblemsAreReported) {
   // elephant-with-holes.off, as its name says.
   EXPECT_TRUE(fails_with(dir + "/elephant-with-holes.off", ExitCode::bad_mesh, "boundary edges"));
   // diplodocus.off has two vertices duplicated with identical coordinates; welding them pinches
-  // the surface so that two edges are shared by four triangles.
-  EXPECT_TRUE(fails_with(dir + "/diplodocus.off", ExitCode::bad_mesh, "2 non-manifold edges"));
+  // the surface so that two edges are shared by four triangles. Those are repaired
+  // (test_mesh_repair.cpp), and the surface also passes through itself a little: a warning.
+  {
+    MeshReport rd;
+    load_mesh(dir + "/diplodocus.off", {}, &rd);
+    EXPECT_TRUE(has_warning(rd, "the surface intersects itself")) << warnings(rd);
+  }
   // prim.off's header says 7 faces but the file holds 8.
   EXPECT_TRUE(fails_with(dir + "/prim.off", ExitCode::bad_format, "after the last face"));
   // bones.off is 26 separate bones; the largest is kept.

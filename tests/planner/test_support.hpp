@@ -3,6 +3,8 @@
 /// Helpers shared by the planner's unit tests (tests/planner/test_*.cpp): rectangles, meshes built
 /// in code (voxel sets, boxes), the test-data lookup and the elephant, and catching crdbrd::Error.
 /// Everything is in crdbrd::test_support; a test file says `using namespace test_support;`.
+#include <algorithm>
+#include <array>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
@@ -11,6 +13,8 @@
 #include <set>
 #include <string>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/mesh.hpp"
@@ -86,6 +90,24 @@ inline std::set<Voxel> block(int nx, int ny, int nz, int ox = 0, int oy = 0, int
     for (int y = 0; y < ny; ++y)
       for (int z = 0; z < nz; ++z) s.insert({ox + x, oy + y, oz + z});
   return s;
+}
+
+/// Every triangle split into four at its edge midpoints (a shared edge shares its midpoint, so a
+/// closed mesh stays closed).
+inline void split_in_four(Mesh& m) {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> mid;
+  auto midpoint = [&](std::uint32_t a, std::uint32_t b) {
+    auto [it, fresh] = mid.emplace(std::minmax(a, b), static_cast<std::uint32_t>(m.vertices.size()));
+    if (fresh) m.vertices.push_back(0.5 * (m.vertices[a] + m.vertices[b]));
+    return it->second;
+  };
+  std::vector<std::array<std::uint32_t, 3>> next;
+  next.reserve(4 * m.triangles.size());
+  for (const auto& t : m.triangles) {
+    const std::uint32_t ab = midpoint(t[0], t[1]), bc = midpoint(t[1], t[2]), ca = midpoint(t[2], t[0]);
+    next.insert(next.end(), {{t[0], ab, ca}, {ab, t[1], bc}, {ca, bc, t[2]}, {ab, bc, ca}});
+  }
+  m.triangles = std::move(next);
 }
 
 /// The 12-triangle box [lo, hi], counter-clockwise seen from outside.

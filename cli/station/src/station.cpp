@@ -177,8 +177,8 @@ Job Station::submit_job(const Submission& sub) {
   const std::string name = sanitize_name(sub.name.empty() ? (sub.job_folder ? "job" : "upload.off") : sub.name);
   std::string ext = sub.job_folder ? ".job.json" : fs::path(name).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (!sub.job_folder && ext != ".off" && ext != ".stl" && ext != ".obj" && ext != ".ply")
-    throw RequestError(400, "name " + name + ": the mesh's file name must end in .off, .stl, .obj or .ply");
+  if (!sub.job_folder && ext != ".off" && ext != ".stl" && ext != ".obj" && ext != ".ply" && ext != ".3mf")
+    throw RequestError(400, "name " + name + ": the mesh's file name must end in .off, .stl, .obj, .ply or .3mf");
   if (sub.body.empty())
     throw RequestError(400, sub.job_folder ? "the request has no job: send {\"layout\": ..., \"design\": ...} as the body"
                                            : "the request has no mesh: send the mesh file as the body");
