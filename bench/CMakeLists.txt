@@ -64,3 +64,15 @@ add_executable(crdbrd_bench_scaling bench_scaling.cpp)
 target_link_libraries(crdbrd_bench_scaling PRIVATE crdbrd::planner)
 target_compile_definitions(crdbrd_bench_scaling PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
 crdbrd_warnings(crdbrd_bench_scaling)
+
+# Mesh reading: load_mesh per format (binary/ASCII STL, OFF, PLY, OBJ, 3MF) on a 1.2 M-triangle torus.
+add_executable(crdbrd_bench_mesh_io bench_mesh_io.cpp)
+target_link_libraries(crdbrd_bench_mesh_io PRIVATE crdbrd::planner crdbrd_lib3mf)
+crdbrd_warnings(crdbrd_bench_mesh_io)
+
+# Self-intersection check and mesh repair (issue 16): CGAL's large meshes, a 1.2 M-triangle bunny,
+# crumpled spheres.
+add_executable(crdbrd_bench_mesh_repair bench_mesh_repair.cpp)
+target_link_libraries(crdbrd_bench_mesh_repair PRIVATE crdbrd::planner)
+target_compile_definitions(crdbrd_bench_mesh_repair PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
+crdbrd_warnings(crdbrd_bench_mesh_repair)

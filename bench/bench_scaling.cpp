@@ -29,9 +29,11 @@
 
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/mesh.hpp"
+#include "mesh_generators.hpp"
 #include "crdbrd/planner/planner.hpp"
 
 using namespace crdbrd;
+using crdbrd::bench::subdivide;
 
 namespace {
 
@@ -83,26 +85,6 @@ Mesh fan_prism(std::uint32_t corners) {
   return mesh;
 }
 
-/// Every triangle split into four at its edge midpoints (shared edges share their midpoint).
-Mesh subdivide(const Mesh& in) {
-  Mesh out;
-  out.vertices = in.vertices;
-  std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> mid;
-  auto midpoint = [&](std::uint32_t a, std::uint32_t b) {
-    const auto key = std::minmax(a, b);
-    auto [it, fresh] = mid.emplace(key, static_cast<std::uint32_t>(out.vertices.size()));
-    if (fresh) out.vertices.push_back(0.5 * (in.vertices[a] + in.vertices[b]));
-    return it->second;
-  };
-  for (const auto& t : in.triangles) {
-    const std::uint32_t ab = midpoint(t[0], t[1]), bc = midpoint(t[1], t[2]), ca = midpoint(t[2], t[0]);
-    out.triangles.push_back({t[0], ab, ca});
-    out.triangles.push_back({ab, t[1], bc});
-    out.triangles.push_back({ca, bc, t[2]});
-    out.triangles.push_back({ab, bc, ca});
-  }
-  return out;
-}
 
 Mesh make_case(const std::string& name) {
   if (name.rfind("cyl-", 0) == 0) return sliver_cylinder(static_cast<std::size_t>(std::atof(name.c_str() + 4) * 1000));
