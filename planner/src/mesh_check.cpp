@@ -70,6 +70,8 @@ constexpr double kMaxHoleShare = 0.01;
 /// solid with local overlaps from modelling (CGAL's man.off, the worst of those, has 2.4 %): it is
 /// refused unless --allow-self-intersections. Below it, the mesh is planned with a warning.
 constexpr double kCrumpledShare = 0.05;
+/// Bound of the self-intersection search: candidate pairs (bounding boxes that overlap) per triangle.
+constexpr std::size_t kSelfIntersectionCandidatesPerTriangle = 32;  // CGAL's meshes: 6-7
 /// Sizes after scaling that make no sense for a model cut from sheets.
 constexpr double kMaxSizeMm = 1e6, kMinSizeMm = 1e-3;
 
@@ -432,34 +434,6 @@ Mesh finish(RawMesh raw, const std::string& path, const MeshLoadOptions& options
     volume6 = -volume6;
   }
 
-  // Pinched vertices (two fans of the kept surface meet at one vertex, like two cones tip to tip):
-  // harmless for slicing, but the self-intersection check must know (a CGAL mesh cannot hold them).
-  bool pinched = false;
-  {
-    std::vector<char> seen(3 * nt, 0);
-    std::vector<std::uint8_t> fans(nv, 0);
-    for (std::uint32_t t0 = 0; t0 < nt && !pinched; ++t0) {
-      if (comp[t0] != best) continue;
-      for (std::uint32_t k0 = 0; k0 < 3 && !pinched; ++k0) {
-        if (seen[3 * t0 + k0]) continue;
-        const std::uint32_t v = T[t0][k0];
-        if (++fans[v] > 1) pinched = true;
-        // Walk around v: leave each triangle through the edge at v it was not entered by.
-        std::uint32_t t = t0, k = k0, came = kNone;
-        for (;;) {
-          seen[3 * t + k] = 1;
-          const std::uint32_t h1 = 3 * t + k, h2 = 3 * t + (k + 2) % 3;
-          const std::uint32_t o = opposite[h1 == came ? h2 : h1];
-          const std::uint32_t u = o / 3;
-          std::uint32_t j = 0;
-          while (T[u][j] != v) ++j;
-          if (seen[3 * u + j]) break;
-          came = o, t = u, k = j;
-        }
-      }
-    }
-  }
-
   // Build the kept mesh: vertices in file order, only those used.
   Mesh mesh;
   mesh.triangles.reserve(kept.triangles);
@@ -519,7 +493,11 @@ Mesh finish(RawMesh raw, const std::string& path, const MeshLoadOptions& options
   const auto crumpled_pairs =
       std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(kCrumpledShare * static_cast<double>(mesh.triangles.size()))));
   const auto si_start = std::chrono::steady_clock::now();
-  const SelfIntersections si = find_self_intersections(mesh.vertices, mesh.triangles, pinched, crumpled_pairs + 1);
+  // Candidates (box-overlapping pairs) are 6-7 per triangle on CGAL's meshes; fans and slivers
+  // make them grow with the square of the triangles, so the search stops at a linear bound.
+  const std::size_t max_candidates = kSelfIntersectionCandidatesPerTriangle * mesh.triangles.size() + (1u << 20);
+  const SelfIntersections si =
+      find_self_intersections(mesh.vertices, mesh.triangles, crumpled_pairs + 1, max_candidates);
   rep.self_intersection_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - si_start).count();
   const char* const kSelfIntersectionFix =
       "MeshLab ('Select Self Intersecting Faces', 'Delete Selected Faces', then 'Close Holes') or Blender (3D-Print "
@@ -543,6 +521,8 @@ Mesh finish(RawMesh raw, const std::string& path, const MeshLoadOptions& options
     rep.self_intersections_at_least = si.at_least;
     rep.self_intersection_at = si.example;
   }
+  rep.self_intersection_check_complete = !si.stopped_early;
+  rep.self_intersection_candidates = si.candidates;
 
   // Warnings, in the order things were done.
   auto& W = rep.warnings;
@@ -586,6 +566,14 @@ Mesh finish(RawMesh raw, const std::string& path, const MeshLoadOptions& options
                 ": planned from the solid's winding-number interior, so where the surface overlaps itself, slices "
                 "follow the union of the overlapping parts; check the result there, or repair the mesh, e.g. with " +
                 kSelfIntersectionFix);
+  if (si.stopped_early)
+    W.push_back("the self-intersection check stopped after " + count_of(si.candidates, "pair") +
+                " of triangles whose bounding boxes overlap, " +
+                (si.pairs > 0 ? "having found the crossings above" : std::string("having found no crossing")) +
+                ": long, thin triangles (faces fanned from one corner, slivers) make it grow with the square of "
+                "their number; if the surface does cross itself, slices follow the union of the overlapping parts "
+                "(re-meshing it into well-shaped triangles, e.g. MeshLab 'Remeshing: Isotropic Explicit Remeshing', "
+                "makes the check complete)");
   rep.nonmanifold_edges_repaired = repaired_nonmanifold;
   rep.split_vertices = fix.split_vertices;
   rep.holes_filled = holes_filled;

@@ -8,9 +8,9 @@
 #include <CGAL/Polygon_mesh_processing/measure.h>
 #include <CGAL/Polygon_mesh_processing/orient_polygon_soup.h>
 #include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
-#include <CGAL/Polygon_mesh_processing/self_intersections.h>
 #include <CGAL/Polygon_mesh_processing/triangulate_hole.h>
 #include <CGAL/Surface_mesh.h>
+#include <CGAL/box_intersection_d.h>
 #include <CGAL/boost/graph/Euler_operations.h>
 #include <CGAL/intersections.h>
 
@@ -40,11 +40,6 @@ void to_soup(const std::vector<Vec3>& V, const std::vector<Tri>& T, std::vector<
   for (const Vec3& v : V) pts.emplace_back(v.x, v.y, v.z);
   polys.resize(T.size());
   for (std::size_t i = 0; i < T.size(); ++i) polys[i] = {T[i][0], T[i][1], T[i][2]};
-}
-
-std::array<Point, 3> corners(const SurfaceMesh& sm, face_descriptor f) {
-  const halfedge_descriptor h = sm.halfedge(f);
-  return {sm.point(sm.source(h)), sm.point(sm.target(h)), sm.point(sm.target(sm.next(h)))};
 }
 
 /// Segment s0-s1 passes through the interior of triangle abc, its endpoints strictly on both sides.
@@ -194,35 +189,62 @@ SoupRepair repair_soup(std::vector<Vec3>& V, std::vector<Tri>& T, std::size_t ma
   return out;
 }
 
-SelfIntersections find_self_intersections(const std::vector<Vec3>& V, const std::vector<Tri>& T, bool pinched,
-                                          std::size_t limit) {
+SelfIntersections find_self_intersections(const std::vector<Vec3>& V, const std::vector<Tri>& T,
+                                          std::size_t limit, std::size_t max_candidates) {
   SelfIntersections out;
   std::vector<Point> pts;
-  std::vector<Polygon> polys;
-  to_soup(V, T, pts, polys);
-  // Edge-manifold, but a vertex may still be pinched (two cones meeting at a point), which a
-  // Surface_mesh cannot hold: orient_polygon_soup then duplicates it (the meshes here are oriented
-  // already). Faces keep their order, so face i is triangle i.
-  if (pinched) PMP::orient_polygon_soup(pts, polys);
-  SurfaceMesh sm;
-  PMP::polygon_soup_to_polygon_mesh(pts, polys, sm);
-
-  std::vector<face_descriptor> faces;
-  faces.reserve(sm.number_of_faces());
-  for (const face_descriptor f : sm.faces()) {
-    const auto c = corners(sm, f);
-    if (!CGAL::collinear(c[0], c[1], c[2])) faces.push_back(f);
+  pts.reserve(V.size());
+  for (const Vec3& v : V) pts.emplace_back(v.x, v.y, v.z);
+  using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 3, std::uint32_t>;
+  std::vector<Box> boxes;
+  boxes.reserve(T.size());
+  for (std::uint32_t i = 0; i < T.size(); ++i) {
+    const Point &a = pts[T[i][0]], &b = pts[T[i][1]], &c = pts[T[i][2]];
+    if (!CGAL::collinear(a, b, c)) boxes.emplace_back(a.bbox() + b.bbox() + c.bbox(), i);
   }
-  auto count = [&](const std::pair<face_descriptor, face_descriptor>& fg) {
-    const auto p = corners(sm, fg.first), q = corners(sm, fg.second);
+  const auto tri = [&](std::uint32_t i) {
+    return std::array<Point, 3>{pts[T[i][0]], pts[T[i][1]], pts[T[i][2]]};
+  };
+  struct OutOfCandidates {};
+  // Every pair of overlapping boxes is a candidate, tested with crosses(). Long thin triangles
+  // (fans, slivers) make the candidates grow with the square of the triangles: the test stops at
+  // max_candidates and says so rather than run for minutes.
+  // Quick rejection: the corners of one triangle that it does not share (by index) with the other
+  // all strictly on one side of the other's plane -> they cannot cross. Most candidates are
+  // neighbours sharing a corner or an edge, or lie apart, and end here after 1-3 orientations.
+  const auto one_side = [&](const Tri& a, const Tri& b) {
+    int pos = 0, neg = 0;
+    for (const std::uint32_t j : b) {
+      if (j == a[0] || j == a[1] || j == a[2]) continue;
+      const CGAL::Orientation o = CGAL::orientation(pts[a[0]], pts[a[1]], pts[a[2]], pts[j]);
+      if (o == CGAL::POSITIVE) ++pos;
+      else if (o == CGAL::NEGATIVE) ++neg;
+      else return false;  // a corner in the plane: the full test decides
+    }
+    return (pos == 0) != (neg == 0);
+  };
+  auto test = [&](const Box* x, const Box* y) {
+    if (++out.candidates > max_candidates) throw OutOfCandidates{};
+    const Tri &a = T[x->info()], &b = T[y->info()];
+    if (one_side(a, b) || one_side(b, a)) return;
+    const auto p = tri(x->info()), q = tri(y->info());
     if (!crosses(p, q)) return;
     if (out.pairs++ == 0) out.example = meeting_point(p, q);
     if (out.pairs >= limit) throw StopCounting{};
   };
   try {
-    PMP::self_intersections(faces, sm, boost::make_function_output_iterator(count));
+    // As CGAL's own self_intersections does: the boxes sorted through pointers (a box is 64 bytes),
+    // and a large cutoff (the segment tree's leaves scanned directly).
+    std::vector<const Box*> box_ptr;
+    box_ptr.reserve(boxes.size());
+    for (const Box& b : boxes) box_ptr.push_back(&b);
+    CGAL::box_self_intersection_d<CGAL::Sequential_tag>(box_ptr.begin(), box_ptr.end(), test, std::ptrdiff_t{2000});
   } catch (const StopCounting&) {
     out.at_least = true;
+  } catch (const OutOfCandidates&) {
+    out.at_least = true;
+    out.stopped_early = true;
+    --out.candidates;
   }
   return out;
 }

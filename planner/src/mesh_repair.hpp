@@ -34,18 +34,22 @@ struct SoupRepair {
 SoupRepair repair_soup(std::vector<Vec3>& V, std::vector<Tri>& T, std::size_t max_hole_edges);
 
 struct SelfIntersections {
-  std::size_t pairs = 0;     ///< pairs of triangles that cross each other
-  bool at_least = false;     ///< counting stopped at the limit: there may be more
-  Vec3 example{};            ///< a point where two of them cross (file coordinates)
+  std::size_t pairs = 0;       ///< pairs of triangles found to cross each other
+  bool at_least = false;       ///< the search stopped early: there may be more
+  bool stopped_early = false;  ///< it stopped at max_candidates, not at the limit of pairs
+  std::size_t candidates = 0;  ///< pairs of triangles whose bounding boxes overlap, tested
+  Vec3 example{};              ///< a point where two of them cross (file coordinates)
 };
 
-/// Pairs of triangles of a closed, edge-manifold, consistently oriented mesh that intersect other
-/// than along an edge or at a corner they share; corners count as shared when their coordinates
-/// are equal (so a surface cut apart along a non-manifold edge, which touches itself there, does
-/// not count). Zero-area triangles are skipped. Stops counting at `limit` pairs (CGAL
-/// self_intersections over an AABB box intersection). `pinched`: some vertex has more than one fan
-/// of triangles (it is then duplicated first, which a CGAL mesh needs).
-SelfIntersections find_self_intersections(const std::vector<Vec3>& V, const std::vector<Tri>& T, bool pinched,
-                                          std::size_t limit);
+/// Pairs of triangles of a mesh that cross each other: an edge of one passes through the other's
+/// interior, or they overlap in a common plane; touching (at a corner, along an edge, a corner on
+/// an edge) is not crossing, and corners count as shared when their coordinates are equal (so a
+/// surface cut apart along a non-manifold edge, which touches itself there, does not count).
+/// Zero-area triangles are skipped. Candidates are the pairs whose bounding boxes overlap (CGAL's
+/// box_self_intersection_d), tested with exact predicates. Stops counting at `limit` pairs, and
+/// after `max_candidates` candidates (long thin triangles meeting at one point, a fan, overlap each
+/// other's boxes by the square of their number).
+SelfIntersections find_self_intersections(const std::vector<Vec3>& V, const std::vector<Tri>& T,
+                                          std::size_t limit, std::size_t max_candidates);
 
 }  // namespace crdbrd::mesh_io

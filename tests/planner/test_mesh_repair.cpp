@@ -279,6 +279,49 @@ TEST_F(MeshRepair, CrumpledSphereIsRefusedUnlessAllowed) {
   EXPECT_EQ(m.triangles.size(), 8192u);
 }
 
+/// The tester's sliver cylinder (r 50, h 150): `segments` quads of two full-height slivers round
+/// the side, both caps fanned from their centre. Every fan triangle's box overlaps the others'
+/// near the centre: box-overlapping pairs grow with the square of the segments.
+Mesh fanned_cylinder(std::uint32_t segments) {
+  Mesh m;
+  m.vertices = {{0, 0, 0}, {0, 0, 150}};
+  for (std::uint32_t i = 0; i < segments; ++i) {
+    const double a = 2 * M_PI * i / segments;
+    m.vertices.push_back({50 * std::cos(a), 50 * std::sin(a), 0});
+    m.vertices.push_back({50 * std::cos(a), 50 * std::sin(a), 150});
+  }
+  for (std::uint32_t i = 0; i < segments; ++i) {
+    const std::uint32_t j = (i + 1) % segments, b0 = 2 + 2 * i, t0 = b0 + 1, b1 = 2 + 2 * j, t1 = b1 + 1;
+    m.triangles.insert(m.triangles.end(), {{b0, b1, t1}, {b0, t1, t0}, {0, b1, b0}, {1, t0, t1}});
+  }
+  return m;
+}
+
+TEST_F(MeshRepair, SelfIntersectionCheckOfFansStopsAtItsLinearBound) {
+  // 12,500 segments, 50,000 triangles: about 4 million box-overlapping pairs in the fans (the
+  // check took 73 s on them before it had a bound). It stops at 32 per triangle + 2^20, says so,
+  // and the mesh loads.
+  const Mesh c = fanned_cylinder(12500);
+  MeshReport r;
+  Mesh m;
+  const std::string path = write("cylinder.off", c);
+  ASSERT_NO_THROW(m = load_mesh(path, {}, &r)) << error_of(path);
+  EXPECT_EQ(m.triangles.size(), 50000u);
+  EXPECT_FALSE(r.self_intersection_check_complete);
+  EXPECT_EQ(r.self_intersection_candidates, 32u * 50000u + (1u << 20));
+  EXPECT_EQ(r.self_intersections, 0u);
+  EXPECT_TRUE(has(joined(r), "the self-intersection check stopped after 2,648,576 pairs of triangles whose bounding "
+                             "boxes overlap, having found no crossing")) << joined(r);
+  EXPECT_TRUE(has(joined(r), "long, thin triangles")) << joined(r);
+  std::printf("fanned cylinder (50,000 triangles): self-intersection check %.3f s\n", r.self_intersection_s);
+  // Well-shaped triangles of the same count: the check sees every pair (6-7 per triangle).
+  MeshReport rs;
+  load_mesh(write("sphere.off", sphere(6)), {}, &rs);
+  EXPECT_TRUE(rs.self_intersection_check_complete);
+  EXPECT_LT(rs.self_intersection_candidates, 16u * 32768u);
+  EXPECT_TRUE(joined(rs).find("check stopped") == std::string::npos) << joined(rs);
+}
+
 TEST_F(MeshRepair, HugeAndTinyUnitsAreJudgedRelativeToTheBox) {
   for (double f : {1e-100, 1e-30, 1e30, 1e103, 1e200, 1e300}) {
     Mesh c = cube();

@@ -58,6 +58,10 @@ struct MeshReport {
   bool self_intersections_at_least = false;
   Vec3 self_intersection_at{0, 0, 0};
   double self_intersection_s = 0;  ///< wall time of the self-intersection check, seconds
+  /// false: the check stopped at its bound of candidate pairs (fans, slivers) before it had seen
+  /// every pair (a warning says so); self_intersections is then what it found until then.
+  bool self_intersection_check_complete = true;
+  std::size_t self_intersection_candidates = 0;  ///< pairs of triangles with overlapping boxes it tested
   std::array<double, 16> transform{};  ///< row-major 4x4, file coordinates (3MF: in mm, build transforms applied) -> returned coordinates
   std::vector<std::string> warnings;
 };
