@@ -6,29 +6,13 @@
 #include <string>
 
 #include "crdbrd/sim/grbl_simulator.hpp"
+#include "grbl_rig.hpp"
 
 namespace {
 
 using namespace crdbrd::sim;
-
-struct Grbl {
-  explicit Grbl(GrblOptions o = {}) : sim(std::move(o)) { sim.take_output(); }
-  std::string send(const std::string& bytes) {
-    sim.receive(bytes);
-    return sim.take_output();
-  }
-  std::string run(double seconds) {
-    sim.advance(seconds);
-    return sim.take_output();
-  }
-  GrblSimulator sim;
-};
-
-int count(const std::string& text, const std::string& what) {
-  int n = 0;
-  for (std::size_t i = text.find(what); i != std::string::npos; i = text.find(what, i + 1)) ++n;
-  return n;
-}
+using sim_test::count;
+using sim_test::Grbl;
 
 TEST(sim_grbl_faults, HangHoldsALineUnansweredWhileIdleUntilACycleStart) {
   GrblOptions o;

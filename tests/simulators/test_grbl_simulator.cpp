@@ -7,34 +7,15 @@
 #include <string>
 
 #include "crdbrd/sim/grbl_simulator.hpp"
+#include "grbl_rig.hpp"
 
 namespace {
 
 using namespace crdbrd::sim;
+using sim_test::count;
+using sim_test::Grbl;
 
 const std::string kBanner = "\r\nGrbl 1.1h ['$' for help]\r\n";
-
-/// A simulator with its power-on banner already read.
-struct Grbl {
-  explicit Grbl(GrblOptions o = {}) : sim(std::move(o)) { banner = sim.take_output(); }
-  /// Sends bytes and returns what came back at once.
-  std::string send(const std::string& bytes) {
-    sim.receive(bytes);
-    return sim.take_output();
-  }
-  std::string run(double seconds) {
-    sim.advance(seconds);
-    return sim.take_output();
-  }
-  GrblSimulator sim;
-  std::string banner;
-};
-
-int count(const std::string& text, const std::string& what) {
-  int n = 0;
-  for (std::size_t i = text.find(what); i != std::string::npos; i = text.find(what, i + 1)) ++n;
-  return n;
-}
 
 TEST(sim_grbl, BannerOnPowerOn) {
   Grbl g;

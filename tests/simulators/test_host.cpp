@@ -22,23 +22,19 @@
 #include <vector>
 
 #include "crdbrd/sim/grbl_simulator.hpp"
+#include "grbl_rig.hpp"
 #include "crdbrd/sim/host.hpp"
 #include "crdbrd/sim/hpgl_simulator.hpp"
 
 namespace {
 
 using namespace crdbrd::sim;
+using sim_test::count;
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 const std::string kBanner = "\r\nGrbl 1.1h ['$' for help]\r\n";
-
-int count(const std::string& text, const std::string& what) {
-  int n = 0;
-  for (std::size_t i = text.find(what); i != std::string::npos; i = text.find(what, i + 1)) ++n;
-  return n;
-}
 
 /// The sender's side: a serial port (pty slave, raw) or a TCP socket.
 class Port {
