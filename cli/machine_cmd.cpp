@@ -4,13 +4,10 @@
 
 #include <unistd.h>
 
-#include <ctime>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
-#include <sstream>
 
+#include "crdbrd/device/cut_job.hpp"
 #include "crdbrd/device/device_lock.hpp"
 #include "crdbrd/device/grbl_streamer.hpp"
 #include "crdbrd/device/profile.hpp"
@@ -28,20 +25,6 @@ void add_options(CLI::App& cmd, MachineCommandArgs& a) {
   cmd.add_option("--device", a.device_uri, "The machine: grbl:serial:/dev/ttyUSB0, grbl:tcp://HOST:23 (README, Devices)");
   cmd.add_option("--profile", a.profile, "sim:grbl only: the simulated machine's profile");
   cmd.add_flag("-y,--yes", a.yes, "Do not ask: the operator confirms on the command line");
-}
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string now_text() {
-  const std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
 }
 
 }  // namespace
@@ -69,17 +52,7 @@ int run_machine_command(const MachineCommandArgs& a) {
   if (uri_text.empty()) {
     if (a.job.empty())
       throw Error(ExitCode::usage, "crdbrd " + name + ": give a job folder (its last cut's device) or --device URI");
-    if (!fs::is_directory(job))
-      throw Error(ExitCode::file_unreadable, a.job + ": no such job folder; give --device URI instead");
-    const fs::path state = job / "cut-state.json";
-    if (!fs::exists(state))
-      throw Error(ExitCode::usage, a.job + ": no cut-state.json, so no device it was cut on; give --device URI");
-    try {
-      uri_text = nlohmann::json::parse(read_text(state)).value("device", "");
-    } catch (const nlohmann::json::exception& e) {
-      throw Error(ExitCode::bad_format, state.string() + ": " + e.what() + "; give --device URI");
-    }
-    if (uri_text.empty()) throw Error(ExitCode::usage, state.string() + ": names no device; give --device URI");
+    uri_text = device::last_cut_device(a.job);
   }
   const device::DeviceUri uri = device::parse_device_uri(uri_text);
   if (uri.dialect != device::Dialect::grbl)
@@ -102,9 +75,7 @@ int run_machine_command(const MachineCommandArgs& a) {
   }
 
   const auto log = [&](const std::string& text) {
-    if (a.job.empty() || !fs::is_directory(job)) return;
-    std::ofstream out(job / "cut.log", std::ios::app);
-    out << now_text() << " " << text << "\n";
+    if (!a.job.empty() && fs::is_directory(job)) device::append_cut_log(a.job, text);
   };
   try {
     // Never during a job on this machine.

@@ -372,4 +372,25 @@ CutReport run_cut(const CutOptions& o, StreamControl& control, const std::functi
   }
 }
 
+std::string last_cut_device(const std::string& job_dir) {
+  const fs::path job(job_dir);
+  if (!fs::is_directory(job)) throw Error(ExitCode::file_unreadable, job_dir + ": no such job folder; give --device URI instead");
+  const fs::path state = job / "cut-state.json";
+  if (!fs::exists(state))
+    throw Error(ExitCode::usage, job_dir + ": no cut-state.json, so no device it was cut on; give --device URI");
+  std::string uri;
+  try {
+    uri = json::parse(read_text(state)).value("device", "");
+  } catch (const json::exception& e) {
+    throw Error(ExitCode::bad_format, state.string() + ": " + e.what() + "; give --device URI");
+  }
+  if (uri.empty()) throw Error(ExitCode::usage, state.string() + ": names no device; give --device URI");
+  return uri;
+}
+
+void append_cut_log(const std::string& job_dir, const std::string& line) {
+  std::ofstream out(fs::path(job_dir) / "cut.log", std::ios::app);
+  out << now_text() << " " << line << "\n";
+}
+
 }  // namespace crdbrd::device

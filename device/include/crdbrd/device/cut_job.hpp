@@ -58,4 +58,11 @@ struct CutReport {
 CutReport run_cut(const CutOptions& options, StreamControl& control,
                   const std::function<void(const CutEvent&)>& on_event = {});
 
+/// The device URI the job's last cut ran on, from its cut-state.json. Throws Error naming the file
+/// and what to give instead (--device URI): no job folder, no state, damaged or without a device.
+std::string last_cut_device(const std::string& job_dir);
+
+/// Appends one line, after its UTC time, to the job folder's cut.log (as run_cut writes it).
+void append_cut_log(const std::string& job_dir, const std::string& line);
+
 }  // namespace crdbrd::device
