@@ -157,11 +157,13 @@ EdgeScan scan_edges(const std::vector<Tri>& T, std::size_t nv) {
   return E;
 }
 
+/// "between (x, y, z) and (x, y, z)": where the edge from vertex e.first to e.second is.
+std::string edge_at(const std::vector<Vec3>& V, std::pair<std::uint32_t, std::uint32_t> e) {
+  return "between " + fmt_point(V[e.first]) + " and " + fmt_point(V[e.second]);
+}
+
 /// "the mesh is not closed: it has 4 boundary edges around 1 hole (e.g. the edge between ...)".
 std::string describe_defects(const EdgeScan& E, const std::vector<Vec3>& V, std::size_t nv) {
-  auto edge_at = [&](std::pair<std::uint32_t, std::uint32_t> e) {
-    return "between " + fmt_point(V[e.first]) + " and " + fmt_point(V[e.second]);
-  };
   std::string msg;
   if (E.boundary > 0) {
     UnionFind holes(nv);
@@ -176,11 +178,11 @@ std::string describe_defects(const EdgeScan& E, const std::vector<Vec3>& V, std:
       }
     }
     msg = "the mesh is not closed: it has " + count_of(E.boundary, "boundary edge") + " around " +
-          count_of(loops, "hole") + " (e.g. the edge " + edge_at(E.boundary_edges.front()) + ")";
+          count_of(loops, "hole") + " (e.g. the edge " + edge_at(V, E.boundary_edges.front()) + ")";
   }
   if (E.nonmanifold > 0)
     msg += (msg.empty() ? "the mesh has " : "; it also has ") + count_of(E.nonmanifold, "non-manifold edge") +
-           " shared by more than two triangles (e.g. the edge " + edge_at(E.nonmanifold_example) + ")";
+           " shared by more than two triangles (e.g. the edge " + edge_at(V, E.nonmanifold_example) + ")";
   return msg;
 }
 
@@ -332,9 +334,7 @@ Mesh finish(RawMesh raw, const std::string& path, const MeshLoadOptions& options
     repair_area = surface_area_of(V, T, unit);
     const double area_before = repair_area;
     repaired_nonmanifold = E.nonmanifold;
-    if (E.nonmanifold > 0)
-      nonmanifold_where = "between " + fmt_point(V[E.nonmanifold_example.first]) + " and " +
-                          fmt_point(V[E.nonmanifold_example.second]);
+    if (E.nonmanifold > 0) nonmanifold_where = edge_at(V, E.nonmanifold_example);
     fix = repair_soup(V, T, kMaxHoleEdges);
     // Holes left open, or filled with a patch that is not tiny: refused as before, with the reason.
     const RepairedHole* worst = nullptr;

@@ -580,7 +580,7 @@ PlanResult plan(const Mesh& mesh, const PlanOptions& o) {
     result.quality = quality_planes(mesh, q);
     for (const auto& p : result.quality.planes) sampled.push_back({p.plane, "quality"});
   }
-  for (auto& p : grid_planes(mesh, o.grid, 64, o.budget)) sampled.push_back(std::move(p));
+  for (auto& p : grid_planes(mesh, o.grid, kGridPhaseSamples, o.budget)) sampled.push_back(std::move(p));
   for (const auto& p : o.manual_planes) sampled.push_back({p, "manual"});
   // A plane within a board thickness of an earlier one at nearly the same angle would only
   // collide with it (a grid plane next to a skeleton plane): keep the first.

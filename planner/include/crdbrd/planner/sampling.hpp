@@ -46,7 +46,8 @@ std::vector<Plane> read_planes_file(const std::string& path);
 /// §6.1: per axis, `count` equidistant planes (spacing = extent / count) whose common phase is
 /// chosen by sweeping for the largest total cross-section area. `phase_samples` phases are tried.
 /// Checks `budget` (stage "sampling"): throws Error(time_limit) when it runs out.
-std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int phase_samples = 64,
+inline constexpr int kGridPhaseSamples = 64;  ///< grid_planes' default number of phases tried
+std::vector<SamplePlane> grid_planes(const Mesh& mesh, const GridSpec& spec, int phase_samples = kGridPhaseSamples,
                                      const Budget& budget = {});
 
 }  // namespace crdbrd
