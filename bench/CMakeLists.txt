@@ -3,6 +3,13 @@ target_link_libraries(crdbrd_bench PRIVATE crdbrd::planner)
 target_compile_definitions(crdbrd_bench PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
 crdbrd_warnings(crdbrd_bench)
 
+# The design editor's re-planning (issue 19): a scripted edit session on bunny00 through one
+# PlanSession, edit-to-result time per edit, each result checked against a fresh plan().
+add_executable(crdbrd_bench_edit bench_edit_session.cpp)
+target_link_libraries(crdbrd_bench_edit PRIVATE crdbrd::planner)
+target_compile_definitions(crdbrd_bench_edit PRIVATE CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
+crdbrd_warnings(crdbrd_bench_edit)
+
 # Nesting benchmarks (need the independent check from tests/nesting, i.e. CRDBRD_BUILD_TESTS).
 # libnest2d (Debian's header-only libnest2d-dev, Clipper backend, NLopt) is a baseline used here
 # only; bench_nesting.cpp includes bench_libnest2d.cpp to run it in the same program.

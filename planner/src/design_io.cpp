@@ -96,6 +96,10 @@ std::string design_to_json(const Design& d) {
     pieces.push_back(pj);
   }
   j["pieces"] = pieces;
+  json planes = json::array();
+  for (const Plane& p : d.planes) planes.push_back({{"normal", v3(p.normal)}, {"offset", p.offset}});
+  j["planes"] = planes;
+  j["first_plane"] = d.first_plane;
   return j.dump(1) + "\n";
 }
 
@@ -168,6 +172,23 @@ Design design_from_json(const std::string& text, const std::string& name) {
     if (pj.contains("area") && pj["area"].is_number()) p.area_mm2 = pj["area"];
     if (pj.contains("candidate_area") && pj["candidate_area"].is_number()) p.candidate_area_mm2 = pj["candidate_area"];
     d.pieces.push_back(std::move(p));
+  }
+  if (j.contains("planes")) {
+    const json& planes = j["planes"];
+    if (!planes.is_array()) r.fail("planes", "expected an array");
+    for (std::size_t i = 0; i < planes.size(); ++i) {
+      const std::string w = "planes[" + std::to_string(i) + "]";
+      Plane p;
+      p.normal = r.vec3(r.at(planes[i], "normal", w), w + ".normal");
+      p.offset = r.num(r.at(planes[i], "offset", w), w + ".offset");
+      d.planes.push_back(p);
+    }
+  }
+  if (j.contains("first_plane")) {
+    const json& f = j["first_plane"];
+    if (!f.is_number_integer() || f.get<long long>() < -1 || f.get<long long>() >= static_cast<long long>(d.planes.size()))
+      r.fail("first_plane", "expected -1 or an index into \"planes\"");
+    d.first_plane = f.get<int>();
   }
   if (j.contains("stats")) {
     const json& s = j["stats"];

@@ -102,6 +102,10 @@ int ring_side(const Ring& r, Vec2 p) {  // 1 inside, 0 outside, -1 on boundary
   const std::size_t n = r.size();
   for (std::size_t i = 0, j = n - 1; i < n; j = i++) {
     Vec2 a = r[j], b = r[i];
+    // An edge whose y range misses p's by more than 1e-6 mm neither crosses p's ray nor has p on
+    // it (vertices lie on a 1e-4 mm grid: the boundary test below is exact to far less), so it
+    // is skipped before the products — the test runs for every interval of line_intervals.
+    if ((a.y > p.y + 1e-6 && b.y > p.y + 1e-6) || (a.y < p.y - 1e-6 && b.y < p.y - 1e-6)) continue;
     Vec2 ab = b - a, ap = p - a;
     if (std::fabs(cross(ab, ap)) <= 1e-12 * (1 + dot(ab, ab)) && dot(ap, ab) >= 0 &&
         dot(ap, ab) <= dot(ab, ab))

@@ -2,9 +2,13 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <limits>
 #include <fstream>
 #include <sstream>
 
+#include "crdbrd/planner/atomic_file.hpp"
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/planner/slicer.hpp"
 #include "parallel.hpp"
@@ -41,6 +45,8 @@ bool to_plane(const std::vector<std::string>& parts, Plane& out) {
   Vec3 n{v[0], v[1], v[2]};
   double len = norm(n);
   if (!(len > 1e-12)) return false;
+  // A normal of unit length up to rounding (a written plane read back) keeps its exact bits.
+  if (std::fabs(len - 1) <= 4 * std::numeric_limits<double>::epsilon()) len = 1;
   out = {n / len, v[3] / len};
   return true;
 }
@@ -130,6 +136,16 @@ std::vector<Plane> read_planes_file(const std::string& path) {
     planes.push_back(p);
   }
   return planes;
+}
+
+void write_planes_file(const std::vector<Plane>& planes, const std::string& path) {
+  std::string text = "# crdbrd planes: nx,ny,nz,d (the plane nx*x+ny*y+nz*z = d, design millimetres)\n";
+  char line[160];
+  for (const Plane& p : planes) {
+    std::snprintf(line, sizeof line, "%.17g,%.17g,%.17g,%.17g\n", p.normal.x, p.normal.y, p.normal.z, p.offset);
+    text += line;
+  }
+  write_file_atomically(path, text);
 }
 
 namespace {

@@ -14,6 +14,9 @@
 #include "crdbrd/layout/job.hpp"
 #include "crdbrd/sim/grbl_simulator.hpp"
 #include "crdbrd/sim/host.hpp"
+#include "crdbrd/device/writer.hpp"
+#include "crdbrd/device/profile.hpp"
+#include "streamer_support.hpp"
 #include "device_support.hpp"
 
 namespace {
@@ -180,7 +183,11 @@ TEST(CutJob, AbortThenResumeCutsEverythingAtMostOneContourTwice) {
 
 TEST(CutJob, LostLinkThenResumeCutsEverythingAtMostOneContourAndTheQueueTwice) {
   sim::Faults f;
-  f.drop_after_bytes = 30000;  // about a third of the program
+  // A third of the program the cut sends (sheet 1 for this profile): the link drops mid-job
+  // whatever the planner's outlines come to.
+  const std::size_t program_bytes = gcode_text(streamer_test::real_program(find_profile("grbl-co2-600"))).text.size();
+  ASSERT_GT(program_bytes, 6000u) << "the test job is too small to drop the link in its middle";
+  f.drop_after_bytes = program_bytes / 3;
   interrupt_and_resume("cut_lost", f, 0, 15 + 127 / 5);
 }
 

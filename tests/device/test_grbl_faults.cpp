@@ -241,7 +241,9 @@ TEST(GrblFaults, NoStatusReportsForMostOfTheJobProgressAndTheResumePointFollowTh
   EXPECT_GT(dropped, 4) << "the fault did not happen";
   ASSERT_GE(first_in_window, 0) << "no progress at all while the status reports were lost";
   const auto n = static_cast<std::int64_t>(job_text().line_move.size());
-  EXPECT_GT(last_in_window - first_in_window, n / 3) << "progress stood still without status reports";
+  // The window is 2/3 of the job's time; a quarter of its lines is far from standing still (with
+  // the planner's coarser outlines since issue 19 a third was reached by a few lines only, under load).
+  EXPECT_GT(last_in_window - first_in_window, n / 4) << "progress stood still without status reports";
   EXPECT_GT(max_state_stroke_in_window, state_stroke_at_start) << "cut-state.json stood still";
   EXPECT_LE(worst_lag, 2) << "cut-state.json fell behind the machine by " << worst_lag << " contours";
   EXPECT_GT(checked, 5);

@@ -110,7 +110,7 @@ TEST(RuidaStreamer, WholeJob) {
 
 TEST(RuidaStreamer, LostCorruptedReorderedDatagramsAndLostAcks) {
   const auto n = static_cast<std::int64_t>(datagrams_of_job());
-  ASSERT_GT(n, 30);
+  ASSERT_GE(n, 24) << "the faults below must fall on distinct datagrams of the job";
   sim::RuidaFaults f;
   f.drop = {5, n / 3};
   f.drop_ack = {9, n / 2};  // taken, ACK lost: sending again would cut twice

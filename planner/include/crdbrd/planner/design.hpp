@@ -48,6 +48,11 @@ struct Design {
   double gather_mm = 0.0;          ///< §4.4 gathering distance used (pieces may leave the mesh by this much)
   DesignSource source;
   std::vector<Piece> pieces;  ///< in step order
+  /// Every plane planned (after twin removal), in plan order: `crdbrd plan --grid 0 --planes-file`
+  /// of them (write_planes_file) with the same thickness, clearance, min-connection and
+  /// --first-plane reproduces the pieces. Pieces' plane_index points into it.
+  std::vector<Plane> planes;
+  int first_plane = -1;       ///< index into planes of the forced first plane, -1 = none
   // Summary figures (informational, written under "stats").
   double candidate_area_mm2 = 0;  ///< area of all candidate slice components
   double inserted_area_mm2 = 0;   ///< area of the pieces as cut (slits excluded)

@@ -27,6 +27,10 @@ struct PlanOptions {
   /// quality_planes and the minimal connection.
   QualityOptions quality;
   std::vector<Plane> manual_planes;
+  /// Index into manual_planes (-1 = none): that plane's largest candidate is the first piece, always
+  /// inserted (the search cannot skip it). Error(usage) when out of range, when the plane is a twin
+  /// of an earlier one or cuts no piece large enough.
+  int first_plane = -1;
   double thickness_mm = 3.0;
   double clearance_mm = 0.0;        ///< added to the slit width; negative for a press fit
   double min_connection_mm = 0;     ///< minimal joint overlap length; 0 = 2 * thickness

@@ -43,6 +43,11 @@ Plane parse_plane(const std::string& text);
 /// Throws Error(file_unreadable / bad_format) naming the file and line.
 std::vector<Plane> read_planes_file(const std::string& path);
 
+/// Writes planes as read_planes_file reads them (a comment line, then "nx,ny,nz,d" per line with
+/// every double in full precision, %.17g), atomically: reading the file back gives the same bits
+/// (a normal already of unit length is not normalised again). Throws Error(write_failed).
+void write_planes_file(const std::vector<Plane>& planes, const std::string& path);
+
 /// §6.1: per axis, `count` equidistant planes (spacing = extent / count) whose common phase is
 /// chosen by sweeping for the largest total cross-section area. `phase_samples` phases are tried.
 /// Checks `budget` (stage "sampling"): throws Error(time_limit) when it runs out.
