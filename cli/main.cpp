@@ -22,7 +22,9 @@
 #include "crdbrd/planner/sampling.hpp"
 #include "crdbrd/station/worker.hpp"
 #include "cut.hpp"
+#include "edit_cmd.hpp"
 #include "machine_cmd.hpp"
+#include "plan_args.hpp"
 #include "render.hpp"
 #include "simulate.hpp"
 #include "station_cmd.hpp"
@@ -30,129 +32,14 @@
 namespace {
 
 using namespace crdbrd;
-
-struct PlanArgs {
-  std::string mesh;
-  std::string output = "design.json";
-  double size_mm = 200;
-  double scale = 0;
-  std::string grid = "4";
-  std::string plane_spec;  // --planes quality:N+grid:M
-  int quality_normals = 4000, quality_offsets = 100, quality_resolution = 160;
-  std::vector<std::string> planes;
-  std::string planes_file;
-  double gather_mm = 0;
-  double thickness_mm = 3;
-  double clearance_mm = 0;
-  double min_connection_mm = 0;
-  int beam = 3;
-  std::string clip = "exact";
-  bool no_refill = false;
-  bool allow_self_intersections = false;
-  double time_limit_s = 0;  // seconds of planning, 0 = no limit
-  bool quiet = false;
-};
-
-/// A finite number above zero (or at least zero): CLI11's own range validators print the whole
-/// double range in their message; this one says what is wanted.
-CLI::Validator number_above_zero(bool zero_allowed) {
-  const std::string want = zero_allowed ? "zero or a positive number" : "a positive number";
-  return CLI::Validator(
-      [=](std::string& v) -> std::string {
-        double x = NAN;
-        try {
-          x = std::stod(v);
-        } catch (...) {
-        }
-        const bool ok = std::isfinite(x) && (x > 0 || (zero_allowed && x == 0));
-        return ok ? std::string() : "must be " + want + ", got " + v;
-      },
-      zero_allowed ? "NON-NEGATIVE" : "POSITIVE");
-}
-CLI::Validator positive() { return number_above_zero(false); }
-CLI::Validator non_negative() { return number_above_zero(true); }
-
-/// Plan options; `make` shares them but has its own -o (the job folder).
-void add_plan_options(CLI::App& cmd, PlanArgs& a, bool design_output) {
-  cmd.add_option("mesh", a.mesh, "Closed triangle mesh: OFF, STL (ASCII/binary), OBJ, PLY or 3MF")
-      ->default_str(CRDBRD_DEFAULT_MESH);
-  if (design_output)
-    cmd.add_option("-o,--output", a.output, "Design file to write (JSON, written atomically)")->capture_default_str();
-  auto* size = cmd.add_option("--size", a.size_mm, "Scale so the largest bounding-box side is MM millimetres")
-                   ->capture_default_str()->check(positive());
-  cmd.add_option("--scale", a.scale, "Multiply the mesh coordinates by F instead of --size (file units -> mm)")
-      ->excludes(size)->check(positive());
-  auto* grid = cmd.add_option("--grid", a.grid, "Axis-aligned planes per axis: N or NxMxK (§6.1); 0 for none")
-                   ->capture_default_str();
-  cmd.add_option("--planes", a.plane_spec,
-                 "Plane sampling: quality:N (N skeleton planes by plane quality, §6.2), grid:N|NxMxK, or "
-                 "both joined by '+', e.g. quality:6+grid:4 (instead of --grid)")
-      ->excludes(grid);
-  cmd.add_option("--quality-normals", a.quality_normals, "Plane quality: normal directions sampled on the sphere")
-      ->capture_default_str()->check(CLI::Range(2, 200000));
-  cmd.add_option("--quality-offsets", a.quality_offsets, "Plane quality: offsets per direction")
-      ->capture_default_str()->check(CLI::Range(1, 10000));
-  cmd.add_option("--quality-resolution", a.quality_resolution,
-                 "Plane quality: image pixels across the bounding sphere per direction")
-      ->capture_default_str()->check(CLI::Range(8, 1024));
-  cmd.add_option("--plane", a.planes, "A manual plane nx,ny,nz,d (mm, design coordinates: centred mesh); repeatable");
-  cmd.add_option("--planes-file", a.planes_file, "File of manual planes, one 'nx,ny,nz,d' per line");
-  cmd.add_option("--gather", a.gather_mm, "Project the surface within MM of each plane into its slice (§4.4)")
-      ->check(non_negative());
-  cmd.add_option("--thickness", a.thickness_mm, "Board thickness in mm")->capture_default_str()->check(positive());
-  cmd.add_option("--clearance", a.clearance_mm, "Added to every slit width in mm (negative: press fit)")->capture_default_str();
-  cmd.add_option("--min-connection", a.min_connection_mm, "Minimal joint overlap in mm (default 2 x thickness)")
-      ->check(non_negative());
-  cmd.add_option("--beam", a.beam, "Intermediate models kept by the insertion-order search (§5)")
-      ->capture_default_str()->check(CLI::Range(1, 64));
-  cmd.add_option("--clip", a.clip, "exact: remove only what the sliding path needs; half-space: the paper's rule")
-      ->capture_default_str()->check(CLI::IsMember({"exact", "half-space"}));
-  cmd.add_flag("--no-refill", a.no_refill,
-               "Do not try what clipping removed from a piece as pieces of their own (§4.2)");
-  cmd.add_option("--time-limit", a.time_limit_s,
-                 "Stop planning after S seconds (wall clock), in whichever stage, with exit code 14")
-      ->check(positive());
-  cmd.add_flag("--allow-self-intersections", a.allow_self_intersections,
-               "Plan even a crumpled surface (crossing itself on 5 % or more of its triangles; refused by "
-               "default), with a warning; a few local self-intersections are planned with a warning anyway");
-  cmd.add_flag("-q,--quiet", a.quiet, "Print only errors");
-}
+using cli::LayoutArgs;
+using cli::PlanArgs;
 
 /// Plans the mesh; writes the design file when `design_path` is not empty.
 Design plan_design(PlanArgs& a, const std::string& design_path) {
-  if (a.mesh.empty()) {
-    a.mesh = CRDBRD_DEFAULT_MESH;
-    if (!a.quiet) std::cout << "no mesh given: planning the bundled default " << a.mesh << "\n";
-  }
-  MeshLoadOptions lo;
-  if (a.scale > 0) lo.scale = a.scale;
-  else lo.size_mm = a.size_mm;
-  lo.allow_self_intersections = a.allow_self_intersections;
   MeshReport report;
-  Mesh mesh = load_mesh(a.mesh, lo, &report);
-  for (const auto& w : report.warnings) std::cerr << "crdbrd: warning: " << a.mesh << ": " << w << "\n";
-
-  PlanOptions o;
-  if (!a.plane_spec.empty()) {
-    const PlaneSpec spec = parse_plane_spec(a.plane_spec);
-    o.grid = spec.grid;
-    o.quality_planes = spec.quality;
-  } else {
-    o.grid = parse_grid_spec(a.grid);
-  }
-  o.quality.normals = a.quality_normals;
-  o.quality.offsets = a.quality_offsets;
-  o.quality.resolution = a.quality_resolution;
-  for (const auto& p : a.planes) o.manual_planes.push_back(parse_plane(p));
-  if (!a.planes_file.empty())
-    for (const auto& p : read_planes_file(a.planes_file)) o.manual_planes.push_back(p);
-  o.gather_mm = a.gather_mm;
-  o.thickness_mm = a.thickness_mm;
-  o.clearance_mm = a.clearance_mm;
-  o.min_connection_mm = a.min_connection_mm;
-  o.beam = a.beam;
-  o.clip = a.clip == "exact" ? ClipMode::exact : ClipMode::half_space;
-  o.refill = !a.no_refill;
+  Mesh mesh = cli::load_plan_mesh(a, report);
+  PlanOptions o = cli::plan_options(a);
 
   // On a terminal, the stage and how far it is (plane quality takes seconds on large meshes).
   const bool tty = !a.quiet && ::isatty(STDERR_FILENO);
@@ -201,110 +88,19 @@ int run_plan(PlanArgs& a) {
   return 0;
 }
 
-struct LayoutArgs {
-  std::string design;
-  std::string output = "job";
-  std::string sheet = "600x400";
-  double margin_mm = 5;
-  double spacing_mm = 2;
-  std::string rotations = "4";
-  bool grain_lock = false;
-  bool no_holes = false;
-  double kerf_mm = 0;
-  double flare_mm = 0;
-  bool no_labels = false;
-  double label_height_mm = 6;
-  bool fit_test = false;
-  std::string print;
-  double nest_time_s = 5;
-  unsigned seed = 1;
-};
-
-void add_layout_options(CLI::App& cmd, LayoutArgs& a) {
-  std::string presets;
-  for (const auto& p : layout::sheet_presets()) presets += (presets.empty() ? "" : ", ") + p.name;
-  cmd.add_option("-o,--output", a.output, "Job folder to write (created if missing)")->capture_default_str();
-  cmd.add_option("--sheet", a.sheet, "Sheet size WxH in mm (or WxHin), or a preset: " + presets)
-      ->capture_default_str();
-  cmd.add_option("--margin", a.margin_mm, "Distance of every part from the sheet's edge, mm")
-      ->capture_default_str()->check(non_negative());
-  cmd.add_option("--spacing", a.spacing_mm, "Distance between parts, mm")->capture_default_str()->check(non_negative());
-  cmd.add_option("--rotations", a.rotations,
-                 "Part rotations: N steps over 360 degrees, a list of degrees (0,90), or free (every 10 degrees)")
-      ->capture_default_str();
-  cmd.add_flag("--grain-lock", a.grain_lock, "Keep the sheet's grain direction: rotate parts by 0 or 180 degrees only");
-  cmd.add_flag("--no-holes", a.no_holes, "Do not nest small parts inside the holes of larger ones");
-  cmd.add_option("--kerf", a.kerf_mm, "Kerf compensation, mm: contours grow and slits shrink by kerf/2 (off by default)")
-      ->capture_default_str()->check(non_negative());
-  cmd.add_option("--flare", a.flare_mm, "Chamfer of this size, mm, at slit mouths so boards slide in easily")
-      ->capture_default_str()->check(non_negative());
-  cmd.add_flag("--no-labels", a.no_labels, "Do not score part ids, assembly steps and slit partners");
-  cmd.add_option("--label-height", a.label_height_mm, "Largest label capital height, mm")
-      ->capture_default_str()->check(positive());
-  cmd.add_flag("--fit-test", a.fit_test, "Add a slit fit-test coupon and a 100 mm calibration bar to the first sheet");
-  cmd.add_option("--print", a.print,
-                 "Also write print-PAPER.pdf: every sheet at 1:1 tiled onto A4, Letter or A3 pages (overlap, "
-                 "crop and registration marks, a 100 mm check square per page) for a home printer");
-  cmd.add_option("--nest-time", a.nest_time_s, "Time for the nesting search, seconds")
-      ->capture_default_str()->check(positive());
-  cmd.add_option("--seed", a.seed, "Seed of the nesting search")->capture_default_str();
-}
-
-layout::LayoutOptions layout_options(const LayoutArgs& a) {
-  layout::LayoutOptions o;
-  o.sheet = layout::parse_sheet_size(a.sheet);
-  o.margin_mm = a.margin_mm;
-  o.spacing_mm = a.spacing_mm;
-  o.rotations_deg = layout::parse_rotations(a.rotations, a.grain_lock);
-  o.nest_in_holes = !a.no_holes;
-  o.tile.kerf_mm = a.kerf_mm;
-  o.tile.flare_mm = a.flare_mm;
-  o.tile.labels = !a.no_labels;
-  o.tile.label_height_mm = a.label_height_mm;
-  o.tile.min_label_height_mm = std::min(o.tile.min_label_height_mm, a.label_height_mm);
-  o.fit_test = a.fit_test;
-  if (!a.print.empty()) {
-    try {
-      o.print_paper = layout::print_paper(a.print).name;
-    } catch (const Error& e) {
-      throw Error(ExitCode::usage, std::string("--print: ") + e.what());
-    }
-  }
-  o.time_limit_s = a.nest_time_s;
-  o.seed = a.seed;
-  return o;
-}
-
-void lay_out(const Design& design, const layout::LayoutOptions& options, const std::string& dir, bool quiet) {
-  const layout::Layout lay = layout::make_layout(design, options);
-  layout::write_job(lay, design, dir);
-  const layout::LayoutSummary s = layout::summarize(lay);
-  if (s.labels_left_out > 0)
-    std::cerr << "crdbrd: warning: " << s.labels_left_out
-              << " label(s) found no room inside their part and were left out (try a smaller --label-height)\n";
-  if (quiet) return;
-  std::printf("sheets      %d of %s (%.0f x %.0f mm), %d parts, utilization %.1f %%\n", s.sheets,
-              options.sheet.name.c_str(), options.sheet.width_mm, options.sheet.height_mm, s.parts,
-              s.utilization_percent);
-  std::printf("paths       cut %.2f m, score %.2f m\n", s.cut_length_mm / 1000, s.score_length_mm / 1000);
-  std::printf("nesting     %.2f s, %ld layouts tried\n", lay.nest_seconds, lay.nest_evaluations);
-  std::printf("job         %s/ (layout.json, sheet-N.svg/.dxf/.png, preview.pdf, %ssummary.json)\n", dir.c_str(),
-              options.print_paper.empty() ? "" : ("print-" + options.print_paper + ".pdf, ").c_str());
-}
-
 int run_layout(const LayoutArgs& a, bool quiet) {
-  const layout::LayoutOptions options = layout_options(a);  // option errors before any work
+  const layout::LayoutOptions options = cli::layout_options(a);  // option errors before any work
   const Design design = read_design(a.design);
-  lay_out(design, options, a.output, quiet);
+  cli::lay_out(design, options, a.output, quiet);
   return 0;
 }
 
 int run_make(PlanArgs& p, const LayoutArgs& a, cli::CutArgs& cut) {
-  const layout::LayoutOptions options = layout_options(a);
+  const layout::LayoutOptions options = cli::layout_options(a);
   // The profile is checked before the planning, so a typo does not cost the wait.
   if (!cut.cut.profile.empty()) device::find_profile(cut.cut.profile);
   const Design design = plan_design(p, "");
-  lay_out(design, options, a.output, p.quiet);
+  cli::lay_out(design, options, a.output, p.quiet);
   if (cut.cut.device_uri.empty() && !cut.cut.dry_run) return 0;
   // --device / --dry-run: program every sheet and cut them, one after the other.
   device::ProgramOptions po;
@@ -397,20 +193,20 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   PlanArgs plan_args;
   CLI::App* plan_cmd = app.add_subcommand("plan", "Plan a constructible slice set from a mesh and write the design file");
-  add_plan_options(*plan_cmd, plan_args, true);
+  cli::add_plan_options(*plan_cmd, plan_args, true);
 
   LayoutArgs layout_args;
   bool layout_quiet = false;
   CLI::App* layout_cmd = app.add_subcommand("layout", "Lay a design out on sheets and write the job folder");
   layout_cmd->add_option("design", layout_args.design, "Design file written by crdbrd plan")->required();
-  add_layout_options(*layout_cmd, layout_args);
+  cli::add_layout_options(*layout_cmd, layout_args);
   layout_cmd->add_flag("-q,--quiet", layout_quiet, "Print only errors");
 
   PlanArgs make_plan_args;
   LayoutArgs make_layout_args;
   CLI::App* make_cmd = app.add_subcommand("make", "Plan a mesh and lay it out in one go: the job folder");
-  add_plan_options(*make_cmd, make_plan_args, false);
-  add_layout_options(*make_cmd, make_layout_args);
+  cli::add_plan_options(*make_cmd, make_plan_args, false);
+  cli::add_layout_options(*make_cmd, make_layout_args);
   cli::CutArgs make_cut_args;
   make_cmd->add_option("--device", make_cut_args.cut.device_uri, "Then cut every sheet on this machine (see crdbrd cut)");
   make_cmd->add_option("--profile", make_cut_args.cut.profile, "Machine profile for --device / --dry-run");
@@ -454,6 +250,8 @@ int main(int argc, char** argv) {
   CLI::App* simulate_cmd = cli::add_simulate_command(app, simulate_args);
   cli::RenderArgs render_args;
   CLI::App* render_cmd = cli::add_render_command(app, render_args);
+  cli::EditArgs edit_args;
+  CLI::App* edit_cmd = cli::add_edit_command(app, edit_args);
   std::string station_config;
   CLI::App* station_cmd = cli::add_station_command(app, station_config);
   cli::StationClientArgs submit_args, queue_args;
@@ -484,6 +282,7 @@ int main(int argc, char** argv) {
     if (*profiles_cmd) return run_profiles(profiles_show);
     if (*simulate_cmd) return cli::run_simulate(simulate_args);
     if (*render_cmd) return cli::run_render(render_args);
+    if (*edit_cmd) return cli::run_edit(edit_args);
     if (*station_cmd) return cli::run_station(station_config);
     if (*submit_cmd) return cli::run_submit(submit_args);
     if (*queue_cmd) return cli::run_queue(queue_args);

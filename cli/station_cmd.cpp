@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "crdbrd/http/request_checks.hpp"
 #include "crdbrd/planner/error.hpp"
 #include "crdbrd/station/config.hpp"
 #include "crdbrd/station/http.hpp"
@@ -108,16 +109,6 @@ std::string token_of(const StationClientArgs& a) {
   return t ? t : "";
 }
 
-std::string url_encode(const std::string& s) {
-  static const char* hex = "0123456789ABCDEF";
-  std::string out;
-  for (unsigned char c : s) {
-    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~') out += static_cast<char>(c);
-    else out += {'%', hex[c >> 4], hex[c & 15]};
-  }
-  return out;
-}
-
 /// The answer as JSON; a refusal becomes an Error with the station's reason.
 nlohmann::json answer(const station::HttpReply& r) {
   nlohmann::json j;
@@ -186,12 +177,12 @@ int run_submit(const StationClientArgs& a) {
     body = read_whole(a.mesh, "mesh");
   }
   const std::string shown = std::filesystem::path(a.mesh).lexically_normal().filename().string();
-  std::string target = "/api/jobs?name=" + url_encode(a.name.empty() ? (shown.empty() ? "job" : shown) : a.name);
+  std::string target = "/api/jobs?name=" + http::url_encode(a.name.empty() ? (shown.empty() ? "job" : shown) : a.name);
   if (folder) target += "&source=job";
-  if (!a.machine.empty()) target += "&machine=" + url_encode(a.machine);
+  if (!a.machine.empty()) target += "&machine=" + http::url_encode(a.machine);
   for (const auto& o : station::job_option_names()) {
     if (!a.cmd || a.cmd->count("--" + o.name) == 0) continue;
-    target += "&" + o.name + "=" + (o.flag ? std::string("true") : url_encode(a.values.at(o.name)));
+    target += "&" + o.name + "=" + (o.flag ? std::string("true") : http::url_encode(a.values.at(o.name)));
   }
   const nlohmann::json j = answer(station::http_request(a.station, "POST", target, body, token_of(a)));
   if (a.json) {

@@ -37,3 +37,40 @@ function(crdbrd_test name)
     PROPERTIES ${extra} ENVIRONMENT "CRDBRD_TEST_DATA=${CRDBRD_TEST_DATA}"
                ENVIRONMENT_MODIFICATION "CRDBRD_BIN=set:$<TARGET_FILE:crdbrd>")
 endfunction()
+
+# crdbrd_embed_web(TARGET t OUTPUT name.cpp HEADER h NAMESPACE ns VARIABLE v COUNT c WHAT text
+#                  FILES source served_at media_type [source served_at media_type ...]):
+# embeds the files in target t at build time (cmake/embed_web.cmake writes name.cpp into the
+# build folder: `const crdbrd::http::WebFile v[]` and `const std::size_t c` in ns, declared by
+# the header h); rebuilt when a file changes.
+function(crdbrd_embed_web)
+  cmake_parse_arguments(E "" "TARGET;OUTPUT;HEADER;NAMESPACE;VARIABLE;COUNT;WHAT" "FILES" ${ARGN})
+  list(LENGTH E_FILES n)
+  math(EXPR rest "${n} % 3")
+  if(n EQUAL 0 OR NOT rest EQUAL 0)
+    message(FATAL_ERROR "crdbrd_embed_web: FILES takes triples: source served_at media_type")
+  endif()
+  set(manifest "")
+  set(sources "")
+  math(EXPR last "${n} - 1")
+  foreach(i RANGE 0 ${last} 3)
+    math(EXPR j "${i} + 1")
+    math(EXPR k "${i} + 2")
+    list(GET E_FILES ${i} src)
+    list(GET E_FILES ${j} path)
+    list(GET E_FILES ${k} type)
+    string(APPEND manifest "${src}|${path}|${type}\n")
+    list(APPEND sources ${src})
+  endforeach()
+  set(out ${CMAKE_CURRENT_BINARY_DIR}/${E_OUTPUT})
+  set(list_file ${out}.files)
+  file(GENERATE OUTPUT ${list_file} CONTENT "${manifest}")
+  add_custom_command(
+    OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DMANIFEST=${list_file} -DOUT=${out} -DHEADER=${E_HEADER} -DNAMESPACE=${E_NAMESPACE}
+            -DVARIABLE=${E_VARIABLE} -DCOUNT=${E_COUNT} -DWHAT=${E_WHAT} -P ${PROJECT_SOURCE_DIR}/cmake/embed_web.cmake
+    DEPENDS ${sources} ${list_file} ${PROJECT_SOURCE_DIR}/cmake/embed_web.cmake
+    COMMENT "Embedding ${E_WHAT}"
+    VERBATIM)
+  target_sources(${E_TARGET} PRIVATE ${out})
+endfunction()

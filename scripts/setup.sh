@@ -48,7 +48,16 @@ if [ ! -d tests/device/gcode/node_modules/gcode-toolpath ]; then
   echo "setup: npm ci in tests/device/gcode (gcode-toolpath)"
   npm ci --prefix tests/device/gcode --no-audit --no-fund --loglevel=error
 fi
+# three.js for the design editor's page (embedded in crdbrd at build time), pinned likewise.
+if [ ! -d cli/editor/web/node_modules/three ]; then
+  echo "setup: npm ci in cli/editor/web (three.js for the design editor's page)"
+  npm ci --prefix cli/editor/web --no-audit --no-fund --loglevel=error
+fi
 if [ ! -d tests/station/browser/node_modules/playwright-core ]; then
   echo "setup: npm ci in tests/station/browser (playwright-core, drives Debian's chromium)"
   npm ci --prefix tests/station/browser --no-audit --no-fund --loglevel=error
+fi
+if [ ! -d tests/editor/browser/node_modules/playwright-core ]; then
+  echo "setup: npm ci in tests/editor/browser (playwright-core, drives the editor's page in chromium)"
+  npm ci --prefix tests/editor/browser --no-audit --no-fund --loglevel=error
 fi

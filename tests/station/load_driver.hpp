@@ -32,6 +32,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../support/child_process.hpp"
+
 namespace crdbrd::station_load {
 
 /// One HTTP/1.1 response.
@@ -54,12 +56,18 @@ class Client {
   /// The X-Crdbrd-Client value sent from now on; empty: none (what a web page of another site
   /// sends, for the tests of what the station refuses).
   void set_client_header(std::string value) { client_header_ = std::move(value); }
+  /// The Host sent from now on; empty: 127.0.0.1:PORT (a rebound DNS name sends its own).
+  void set_host_header(std::string value) { host_header_ = std::move(value); }
+  /// More header lines sent from now on, each ending in "\r\n" (e.g. "Origin: http://x\r\n").
+  void set_extra_headers(std::string lines) { extra_headers_ = std::move(lines); }
 
   Response request(const std::string& method, const std::string& target, const std::string& body = {},
                    const std::string& content_type = "application/octet-stream") {
     for (int attempt = 0; attempt < 2; ++attempt) {
       if (fd_ < 0 && !connect_fd()) return {};
-      std::string req = method + " " + target + " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port_) + "\r\n";
+      std::string req = method + " " + target + " HTTP/1.1\r\nHost: " +
+                        (host_header_.empty() ? "127.0.0.1:" + std::to_string(port_) : host_header_) + "\r\n" +
+                        extra_headers_;
       if (method != "GET" && method != "HEAD" && !client_header_.empty())
         req += "X-Crdbrd-Client: " + client_header_ + "\r\n";
       if (!token_.empty()) req += "Authorization: Bearer " + token_ + "\r\n";
@@ -148,24 +156,14 @@ class Client {
   int port_;
   std::string token_;
   std::string client_header_ = "crdbrd-test";
+  std::string host_header_, extra_headers_;
   int fd_ = -1;
   bool fresh_ = false;
   std::string buf_;
 };
 
-/// The environment variable, else `fallback` (the build's defaults for CRDBRD_BIN and the data).
-inline std::string env_or(const char* name, const char* fallback) {
-  const char* v = std::getenv(name);
-  return v && *v ? v : fallback;
-}
-
-/// A whole file ("" when it cannot be read).
-inline std::string slurp_file(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using test_support::env_or;
+using test_support::slurp_file;
 
 /// GETs `target` every 100 ms until pred(its JSON) or the timeout; returns the last JSON seen
 /// (an empty object if no 200 came).
@@ -205,30 +203,11 @@ class StationProcess {
          {{{"name", "laser"}, {"device", device}, {"profile", "grbl-co2-600"}, {"sim_time_scale", sim_time_scale}}}}};
     config.merge_patch(config_patch);
     std::ofstream(dir / "station.json") << config.dump(2);
-    const std::string out = (dir / "station.log").string();
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      ::dup2(fd, 1);
-      ::dup2(fd, 2);
-      const std::string cfg = (dir / "station.json").string();
-      ::execl(crdbrd.c_str(), crdbrd.c_str(), "station", "--config", cfg.c_str(), static_cast<char*>(nullptr));
-      ::_exit(127);
-    }
-    for (int i = 0; i < 300 && url_.empty(); ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      const std::string log_text = log();
-      const std::size_t at = log_text.find("http://127.0.0.1:");
-      if (at != std::string::npos) {
-        port_ = std::atoi(log_text.c_str() + at + 17);
-        url_ = "http://127.0.0.1:" + std::to_string(port_) + "/";
-      }
-      int st = 0;
-      if (::waitpid(pid_, &st, WNOHANG) == pid_) {
-        pid_ = -1;
-        break;
-      }
-    }
+    child_.start({crdbrd, "station", "--config", (dir / "station.json").string()}, dir / "station.log");
+    // "station     http://127.0.0.1:PORT/ (data in ...)"
+    const std::string rest = child_.await_line(dir / "station.log", "http://127.0.0.1:", 30);
+    port_ = std::atoi(rest.c_str());
+    if (port_ > 0) url_ = "http://127.0.0.1:" + std::to_string(port_) + "/";
   }
   ~StationProcess() { stop(); }
   StationProcess(const StationProcess&) = delete;
@@ -238,39 +217,15 @@ class StationProcess {
   int port() const { return port_; }
   std::string log() const { return slurp_file(dir_ / "station.log"); }
   /// SIGKILL: the station gets no chance to clean up (a power cut, an OOM kill).
-  void kill9() {
-    if (pid_ <= 0) return;
-    ::kill(pid_, SIGKILL);
-    int st = 0;
-    ::waitpid(pid_, &st, 0);
-    pid_ = -1;
-    exit_code_ = -9;
-  }
+  void kill9() { child_.kill9(); }
   /// SIGTERM, then the exit code (-1 if it had to be killed after 60 s).
-  int stop() {
-    if (pid_ <= 0) return exit_code_;
-    ::kill(pid_, SIGTERM);
-    int st = 0;
-    for (int i = 0; i < 600; ++i) {
-      if (::waitpid(pid_, &st, WNOHANG) == pid_) {
-        pid_ = -1;
-        exit_code_ = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-        return exit_code_;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-    ::kill(pid_, SIGKILL);
-    ::waitpid(pid_, &st, 0);
-    pid_ = -1;
-    return exit_code_ = -1;
-  }
+  int stop() { return child_.stop(SIGTERM, 60); }
 
  private:
   std::filesystem::path dir_;
-  pid_t pid_ = -1;
+  test_support::ChildProcess child_;
   int port_ = 0;
   std::string url_;
-  int exit_code_ = -1;
 };
 
 /// What the clients saw.

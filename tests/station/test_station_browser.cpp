@@ -17,6 +17,7 @@
 #include <sstream>
 #include <thread>
 
+#include "../support/browser_harness.hpp"
 #include "load_driver.hpp"
 
 namespace fs = std::filesystem;
@@ -28,54 +29,12 @@ namespace {
 
 using crdbrd::station_load::env_or;
 
-std::string run_capture(const std::string& cmd, int& code) {
-  std::string out;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (!p) return out;
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, p)) out += buf;
-  const int st = ::pclose(p);
-  code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return out;
-}
+/// The playwright harness of these tests (tests/station/browser).
+const fs::path kHarness = fs::path(CRDBRD_SOURCE_DIR) / "tests/station/browser";
 
-const fs::path& harness() {
-  static const fs::path h = fs::path(CRDBRD_SOURCE_DIR) / "tests/station/browser";
-  return h;
-}
-std::string chromium() { return env_or("CHROMIUM", "/usr/bin/chromium"); }
-
-/// Empty when node, chromium and playwright-core are there; else what is missing.
-std::string missing_browser() {
-  int code = 0;
-  run_capture("command -v node >/dev/null 2>&1", code);
-  if (code == 0 && fs::exists(chromium()) && fs::exists(harness() / "node_modules/playwright-core")) return "";
-  return "needs node, " + chromium() + " and " + (harness() / "node_modules/playwright-core").string() +
-         ": run scripts/setup.sh (installs chromium and runs npm ci there)";
-}
-
-#define REQUIRE_BROWSER()                                                                              \
-  do {                                                                                                 \
-    const std::string why = missing_browser();                                                         \
-    /* In CI (scripts/setup.sh ran) a missing browser is a failure, not a skip. */                     \
-    if (!why.empty() && std::getenv("CI")) FAIL() << "CI: " << why;                                    \
-    if (!why.empty()) GTEST_SKIP() << why;                                                             \
-  } while (0)
-
-/// Runs one of the harness' scripts; its printed output goes to the test output, its last JSON
-/// line is returned (ok false with the text when there is none).
+/// One of the harness' scripts (tests/support/browser_harness.hpp).
 json run_script(const std::string& script, const std::string& arguments, int& code) {
-  const std::string cmd = "cd '" + harness().string() + "' && CHROMIUM='" + chromium() + "' node " + script + " " +
-                          arguments + " 2>&1";
-  const std::string text = run_capture(cmd, code);
-  std::printf("%s", text.c_str());
-  const std::size_t brace = text.rfind("\n{") == std::string::npos ? text.find('{') : text.rfind("\n{") + 1;
-  if (brace == std::string::npos) return {{"ok", false}, {"error", "no JSON from " + script + ": " + text}};
-  try {
-    return json::parse(text.substr(brace));
-  } catch (const json::exception&) {
-    return {{"ok", false}, {"error", "bad JSON from " + script + ": " + text}};
-  }
+  return crdbrd::test_support::run_script(kHarness, script, arguments, code);
 }
 
 /// The screenshots a script took are PNG files; named in the test output.
@@ -144,7 +103,7 @@ fs::path screenshot_dir(const std::string& name) {
 }  // namespace
 
 TEST(StationBrowser, OperatorClicksStartAndWatchesTheCut) {
-  REQUIRE_BROWSER();
+  REQUIRE_BROWSER(kHarness);
   ReadyStation s("browser", 60);
   ASSERT_FALSE(s.station.url().empty()) << s.station.log();
   ASSERT_GT(s.id, 0) << s.station.log();
@@ -167,7 +126,7 @@ TEST(StationBrowser, OperatorClicksStartAndWatchesTheCut) {
 }
 
 TEST(StationBrowser, AnAttackerPageChangesNothingAndTheOperatorStillControlsTheCut) {
-  REQUIRE_BROWSER();
+  REQUIRE_BROWSER(kHarness);
   // A slow laser (10 times real speed: the cut takes well over 10 s), so the operator's pause,
   // resume and abort come during the cut.
   ReadyStation s("attacker", 10);

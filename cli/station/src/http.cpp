@@ -148,6 +148,9 @@ struct ServerCore {
   const HttpOptions options;
   const int max_connections;        ///< the effective cap (HttpServer::max_connections)
   const std::string over_capacity;  ///< the 503 a connection over the cap gets, as bytes
+  /// This station's own address for its children (a job's editor submits here): the listening
+  /// address, a wildcard one as loopback, and the bound port. Set before the first connection.
+  std::string self_url;
   std::atomic<int> sessions{0};     ///< Session objects alive: each owns a connection
   std::atomic<int> turned_away{0};  ///< connections over the cap being answered
   std::mutex mutex;
@@ -459,6 +462,22 @@ class Session : public std::enable_shared_from_this<Session> {
           only(get);
           return send(json_response(200, st.to_json(st.job(id), true), v, ka), false);
         }
+        // The job's design editor (Station::edit): POST opens it (or answers the open one), GET
+        // shows it, POST .../edit/close ends it.
+        if (path.size() == 4 && path[3] == "edit") {
+          if (get) {
+            const auto e = st.editor(id);
+            if (!e) throw RequestError(404, "job " + std::to_string(id) + " has no editor open");
+            return send(json_response(200, editor_answer(*e), v, ka), false);
+          }
+          only(post);
+          return open_editor(id, v, ka);
+        }
+        if (path.size() == 5 && path[3] == "edit" && path[4] == "close") {
+          only(post);
+          st.close_editor(id);
+          return send(json_response(200, st.to_json(st.job(id)), v, ka), false);
+        }
         if (path.size() == 4 && path[3] != "files") {
           only(post);
           const std::string& action = path[3];
@@ -466,7 +485,7 @@ class Session : public std::enable_shared_from_this<Session> {
           else if (action == "pause") st.pause(id);
           else if (action == "resume") st.resume(id);
           else if (action == "abort") st.abort(id);
-          else throw RequestError(404, "no action " + sanitize_name(action) + " (start, pause, resume, abort)");
+          else throw RequestError(404, "no action " + sanitize_name(action) + " (start, pause, resume, abort, edit)");
           return send(json_response(200, st.to_json(st.job(id)), v, ka), false);
         }
         if (path.size() == 5 && path[3] == "files") {
@@ -526,6 +545,29 @@ class Session : public std::enable_shared_from_this<Session> {
       try {
         Station& st = self->server_.station;
         r = json_response(201, st.to_json(st.submit_job(sub)), v, ka);  // the job as queued
+      } catch (...) {
+        r = error_of_current(v, ka);
+      }
+      net::post(self->socket_.get_executor(),
+                [self, r = std::move(r)]() mutable { self->send(std::move(r), false); });
+    });
+  }
+
+  json editor_answer(const EditorSession& e) const {
+    json j = {{"job", e.job}, {"url", e.url}, {"pid", e.pid}, {"started", e.started}};
+    if (!server_.station.config().loopback())
+      j["note"] = "the editor has no login, so it listens on the station computer's loopback only: open it in a "
+                  "browser on the station's computer";
+    return j;
+  }
+
+  /// Opening an editor starts a process and waits for its URL (seconds): on the pool of blocking
+  /// work, as a submission.
+  void open_editor(std::int64_t id, unsigned v, bool ka) {
+    net::post(*server_.blocking, [self = shared_from_this(), id, v, ka]() mutable {
+      Response r;
+      try {
+        r = json_response(200, self->editor_answer(self->server_.station.edit(id, self->server_.self_url)), v, ka);
       } catch (...) {
         r = error_of_current(v, ka);
       }
@@ -669,6 +711,13 @@ HttpServer::HttpServer(Station& station, HttpOptions options)
   if (ec)
     throw Error(ExitCode::device_error, "cannot listen on " + s.options.host + ":" + std::to_string(s.options.port) +
                                             ": " + ec.message());
+  {
+    const unsigned short bound = s.acceptor.local_endpoint(ec).port();
+    const bool wildcard = address.is_unspecified();
+    const bool v6 = address.is_v6();
+    const std::string self_host = wildcard ? (v6 ? "::1" : "127.0.0.1") : address.to_string();
+    s.self_url = "http://" + (v6 ? "[" + self_host + "]" : self_host) + ":" + std::to_string(bound) + "/";
+  }
   s.accept();
   for (int i = 0; i < std::max(1, s.options.threads); ++i) s.threads.emplace_back([&s] { s.ioc.run(); });
 }

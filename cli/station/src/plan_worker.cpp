@@ -1,5 +1,6 @@
 // `crdbrd station-worker`: one job's preparation in a process of its own (worker.hpp). The
 // station's side — starting it, reading its answer, the wall clock — is in planning.cpp.
+#include <fcntl.h>
 #include <malloc.h>
 #include <sched.h>
 #include <signal.h>
@@ -17,6 +18,7 @@
 #include <mutex>
 #include <new>
 #include <sstream>
+#include <vector>
 
 #include "crdbrd/device/job_program.hpp"
 #include "crdbrd/device/profile.hpp"
@@ -228,6 +230,45 @@ json check_job(const PlanRequest& r) {
   return {{"pieces", up.design.pieces.size()}};
 }
 
+/// A job's design editor (worker.hpp): limited like a planning worker but for the processor time
+/// (an editing session lasts as long as the operator edits), then this very program as `crdbrd
+/// edit ...` in this process — the limits, the process group and the death with the station
+/// (PR_SET_PDEATHSIG) carry over execv. Returns only when it cannot (Error).
+void become_editor(const json& request, int answer_fd) {
+  const std::vector<std::string> args = request.at("args").get<std::vector<std::string>>();
+  const std::uint64_t memory = request.at("memory_bytes").get<std::uint64_t>();
+  if (args.empty() || args[0] != "edit")
+    throw Error(ExitCode::bad_format, "the station's editor request must run `crdbrd edit`");
+  const rlimit as{static_cast<rlim_t>(memory), static_cast<rlim_t>(memory)};
+  const rlimit no_core{0, 0};
+  if (::setrlimit(RLIMIT_AS, &as) != 0 || ::setrlimit(RLIMIT_CORE, &no_core) != 0)
+    throw Error(ExitCode::write_failed, std::string("the editor's process cannot limit itself: ") + std::strerror(errno));
+  const sched_param no_priority{};
+  if (::sched_setscheduler(0, SCHED_IDLE, &no_priority) != 0) ::setpriority(PRIO_PROCESS, 0, 19);
+  // Few malloc arenas, as in a planning worker (an arena's reserve counts against RLIMIT_AS);
+  // mallopt does not survive execv, the variable does.
+  ::setenv("MALLOC_ARENA_MAX", "2", 1);
+  // Its stdout is the station's pipe again (the editor prints `editor: URL` there), its stdin
+  // nothing; the answer channel does not pass to it.
+  const int null_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  if (null_fd < 0 || ::dup2(null_fd, STDIN_FILENO) < 0 || ::dup2(answer_fd, STDOUT_FILENO) < 0)
+    throw Error(ExitCode::write_failed, std::string("the editor's process cannot set up its descriptors: ") +
+                                            std::strerror(errno));
+  ::close(null_fd);
+  ::fcntl(answer_fd, F_SETFD, FD_CLOEXEC);
+  std::error_code ec;
+  const std::string shown = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  std::vector<std::string> argv_text{shown.empty() ? std::string("crdbrd") : shown};
+  argv_text.insert(argv_text.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_text) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ::execv("/proc/self/exe", argv.data());
+  const std::string why = std::strerror(errno);
+  std::fprintf(stderr, "crdbrd station-worker: cannot start the editor: %s\n", why.c_str());
+  throw Error(ExitCode::write_failed, "cannot start the editor: " + why);
+}
+
 constexpr char kOutOfMemory[] =
     "{\"error\":{\"kind\":\"memory\",\"message\":\"out of memory (the station's limits.plan_memory_bytes)\"}}\n";
 
@@ -252,7 +293,12 @@ int run_station_worker(long station_pid) {
   PlanRequest r;
   try {
     try {
-      r = plan_request_from_json(json::parse(read_request()));
+      const json request = json::parse(read_request());
+      if (request.is_object() && request.contains("editor")) {
+        become_editor(request.at("editor"), answer_fd);
+        return 1;  // not reached: become_editor throws when it cannot become the editor
+      }
+      r = plan_request_from_json(request);
     } catch (const json::exception& e) {
       throw Error(ExitCode::bad_format, std::string("the planning worker's request is malformed: ") + e.what());
     }

@@ -389,6 +389,7 @@ void Station::shutdown() {
       }
   }
   s.work.notify_all();
+  s.stop_editors();  // every editor killed and reaped
   if (any_cutting) std::this_thread::sleep_for(std::chrono::milliseconds(500));
   {
     std::lock_guard lock(s.mutex);
@@ -413,6 +414,8 @@ json Station::to_json(const Job& j, bool with_files) const {
               {"source", j.source_kind}, {"machine", j.machine}, {"sheet", j.sheet},
               {"sheets", j.sheets},   {"progress", j.progress}, {"message", j.message},
               {"created", j.created}, {"updated", j.updated}, {"options", options}};
+  out["editable"] = !impl_->edit_refusal(j).has_value();
+  if (json editor = impl_->editor_json(j.id); !editor.is_null()) out["editor"] = std::move(editor);
   if (with_files) {
     json files = json::array();
     std::error_code ec;

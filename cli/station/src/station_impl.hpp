@@ -122,6 +122,25 @@ struct Station::Impl {
   nlohmann::json check_upload(const std::string& file, const std::string& name, bool job_folder) const;
   /// Pause (feed hold) or resume the cut of job `id`.
   void hold(std::int64_t id, bool on);
+
+  // ---- design editors (editors.cpp): `crdbrd edit` in a child process per job ----
+  struct EditorRun;
+  mutable std::mutex editors_mutex;  // editors and every EditorRun's fields
+  std::condition_variable editors_changed;
+  std::map<std::int64_t, std::shared_ptr<EditorRun>> editors;  // job -> its editor (until it ends)
+  bool editors_stopping = false;
+  std::thread editors_thread;  // starts, watches and reaps the editors (started with the first)
+  std::mutex editor_open_mutex;  // one edit() at a time from its checks to its run in `editors`
+  /// Why job `j` cannot be edited now (nothing: it can).
+  std::optional<std::string> edit_refusal(const Job& j) const;
+  /// The editor thread: spawns the runs edit() added (from this long-lived thread: the child's
+  /// death signal follows the thread that started it), pumps their output for the URL, ends
+  /// those that do not say it in time or are closed, forgets those that have ended.
+  void editors_loop();
+  /// The shutdown: every editor killed and reaped, the thread joined.
+  void stop_editors();
+  /// {"url", "pid"} of job `id`'s open editor, or null.
+  nlohmann::json editor_json(std::int64_t id) const;
 };
 
 

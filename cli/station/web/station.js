@@ -1,5 +1,5 @@
 // The operator's page (index.html): machines, the queue, each job's previews, start/pause/resume/
-// abort, live progress and the head's path from /api/events. Plain JavaScript, no external
+// abort, the design editor of a planned job, live progress and the head's path from /api/events. Plain JavaScript, no external
 // resources. Every request carries X-Crdbrd-Client: the station refuses a request that changes
 // something without it (a page of another site cannot send it), and the token when there is one.
 "use strict";
@@ -30,6 +30,27 @@ function actions(j) {
     default: return "";
   }
 }
+// A planned job's design editor (a process of the station's, docs/station.md): "edit" opens it in
+// a new tab; while it is open, a link to it and "close editor".
+function editing(j) {
+  if (j.editor && /^http:\/\//.test(j.editor.url))
+    return `<a class="editor" href="${esc(j.editor.url)}" target="_blank" rel="noopener">editor</a> ` +
+           `<button data-job="${j.id}" data-action="edit/close">close editor</button>`;
+  return j.editable ? `<button class="edit" data-job="${j.id}" data-action="edit">edit</button>` : "";
+}
+async function openEditor(id) {
+  // The tab is opened now, in the click (one opened when the answer comes would be a blocked
+  // pop-up), and sent to the editor then; it gets no handle on this page.
+  const tab = window.open("", "_blank");
+  try {
+    const e = await api("POST", `/api/jobs/${id}/edit`);
+    if (!/^http:\/\//.test(e.url || "")) throw new Error("the station answered no editor address");
+    if (tab) { tab.opener = null; tab.location.href = e.url; } else window.open(e.url, "_blank", "noopener");
+    if (e.note) alert(e.note);
+    const j = jobs.get(Number(id));
+    if (j) { j.editor = {url: e.url, pid: e.pid}; renderJobs(); }
+  } catch (err) { if (tab) tab.close(); alert(err.message); }
+}
 function files(j) {
   if (!["ready","cutting","paused","done","interrupted","aborted"].includes(j.state)) return "";
   const f = `/api/jobs/${j.id}/files/`;
@@ -42,7 +63,7 @@ function renderJobs() {
   const rows = [...jobs.values()].sort((a, b) => b.id - a.id).map(j =>
     `<tr><td>${j.id}</td><td>${esc(j.name)}<div class="msg">${esc(j.message)}</div></td><td class="state">${esc(j.state)}</td>` +
     `<td><progress max="1" value="${j.progress}"></progress> ${(100*j.progress).toFixed(1)} %</td>` +
-    `<td>${esc(j.machine)}<br>sheet ${j.sheet} of ${j.sheets || "?"}</td><td>${files(j)}</td><td>${actions(j)}</td></tr>`);
+    `<td>${esc(j.machine)}<br>sheet ${j.sheet} of ${j.sheets || "?"}</td><td>${files(j)}</td><td>${actions(j)}${editing(j)}</td></tr>`);
   document.querySelector("#jobs tbody").innerHTML = rows.join("");
 }
 function renderMachines() {
@@ -181,6 +202,7 @@ async function load() {
 }
 document.getElementById("jobs").addEventListener("click", async ev => {
   const b = ev.target.closest("button"); if (!b) return;
+  if (b.dataset.action === "edit") return openEditor(b.dataset.job);
   if (b.dataset.action === "start" && !confirm("Start the machine for job #" + b.dataset.job + "? The sheet must be in place.")) return;
   try { onEvent("job", await api("POST", `/api/jobs/${b.dataset.job}/${b.dataset.action}`)); }
   catch (e) { alert(e.message); }

@@ -8,11 +8,13 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "crdbrd/http/request_error.hpp"
 #include "crdbrd/station/config.hpp"
 #include "crdbrd/station/store.hpp"
 
@@ -30,14 +32,7 @@ struct MachineStatus {
 };
 
 /// A request the station refuses, with the HTTP status that says why (400, 404, 409, 413).
-class RequestError : public std::runtime_error {
- public:
-  RequestError(int status, const std::string& message) : std::runtime_error(message), status_(status) {}
-  int status() const noexcept { return status_; }
-
- private:
-  int status_;
-};
+using RequestError = http::RequestError;
 
 /// A mesh upload: the file's bytes, its name (only its sanitized base name is kept, for display
 /// and the format), plan and layout options by the CLI's long option names ("grid" → "4",
@@ -52,6 +47,18 @@ struct Submission {
   /// planned again: its files are rendered and programmed for the machine; options must be empty.
   bool job_folder = false;
 };
+
+/// A job's open design editor (`crdbrd edit`, docs/station.md "Editing a job's design"): a
+/// process of its own, serving the editor's page at `url`.
+struct EditorSession {
+  std::int64_t job = 0;
+  std::string url;       ///< http://HOST:PORT/, as the editor printed it
+  long pid = 0;          ///< its process id
+  bool started = false;  ///< this call started it (false: it was open already)
+};
+
+/// Editors open at once; one more is refused (429) until one is closed.
+constexpr int kMaxEditors = 4;
 
 /// Published to subscribers: kind "job" (data: the job), "machine" (the machine) or "progress"
 /// (job, machine, fraction, percent of the sheet, eta_s, x, y, operation).
@@ -112,6 +119,24 @@ class Station {
   void resume(std::int64_t id);
   void abort(std::int64_t id);
 
+  /// Opens the design editor for job `id`, a planned mesh job (its design.json in the job folder)
+  /// that is ready, failed or aborted — not queued, planning, cutting, paused, interrupted or done:
+  /// `crdbrd edit` on copies of the job's design and mesh (DATA_DIR/edits/ID/, its output in
+  /// edits/ID/out), in a child process started like a planning worker (station-worker, then execv:
+  /// address space limited to limits.plan_memory_bytes, no processor-time limit, SCHED_IDLE,
+  /// killed with the station), listening on the station's host if that is a loopback address,
+  /// else on 127.0.0.1 (the editor has no login), any free port, its Submit sending the edited job
+  /// to `station_url` (this station; with --token-file DATA_DIR/token when the station requires
+  /// its token). Waits until the editor says its URL (at most 30 s). A job with an editor open
+  /// gets that one. Nothing planned here, nothing started: an edited job is queued as a new job.
+  /// RequestError 404 (no job), 409 (not editable now, and why), 429 (kMaxEditors open),
+  /// 500 (the editor did not come up, and why), 503 (shutting down).
+  EditorSession edit(std::int64_t id, const std::string& station_url);
+  /// The job's open editor (one that has said its URL), if any.
+  std::optional<EditorSession> editor(std::int64_t id) const;
+  /// Kills the job's editor and waits (a moment) until it has ended. RequestError 404: none open.
+  void close_editor(std::int64_t id);
+
   /// The path of one of the job folder's own files (preview.pdf, layout.json, summary.json,
   /// design.json, sheet-N.png/.svg/.dxf, sim-trace-N.png/.svg); RequestError 404 otherwise.
   std::string job_file(std::int64_t id, const std::string& file) const;
@@ -121,10 +146,13 @@ class Station {
   int subscribe(std::function<void(const StationEvent&)> listener);
   void unsubscribe(int id);
 
-  /// Stops the workers (a job being planned is queued again) and the machines (a running cut is
-  /// held, then aborted with the beam off; the job becomes interrupted). Idempotent.
+  /// Stops the workers (a job being planned is queued again), kills the editors and stops the
+  /// machines (a running cut is held, then aborted with the beam off; the job becomes
+  /// interrupted). Idempotent.
   void shutdown();
 
+  /// The job as the API shows it; "editable": whether edit() would open an editor for it now,
+  /// "editor": {"url", "pid"} while one is open.
   nlohmann::json to_json(const Job& job, bool with_files = false) const;
   static nlohmann::json to_json(const MachineStatus& machine);
 

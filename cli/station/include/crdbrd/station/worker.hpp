@@ -14,6 +14,12 @@
 ///   {"result":{"pieces":25,"sheets":1,"message":"25 pieces on 1 sheet(s) of 600x400 for ..."}}
 /// or, instead of the result, {"error":{"kind":"error"|"memory","message":"..."}} and a non-zero
 /// exit code. Anything else the libraries print goes to stderr.
+///
+/// The same child also starts a job's design editor (station.hpp, Station::edit): given
+/// {"editor":{"args":["edit",DESIGN,...],"memory_bytes":N}} it limits itself (address space N, no
+/// core file, no processor-time limit: an editing session lasts as long as the operator edits;
+/// SCHED_IDLE), gives its stdout back and becomes `crdbrd ARGS` (execv of this program, so the
+/// limits and the death with the station carry over). Its stdout is then the editor's.
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
