@@ -51,6 +51,8 @@ CLI::App* add_edit_command(CLI::App& app, EditArgs& a) {
   cmd->add_flag("--open", a.open, "Open the editor's URL in the desktop's browser (xdg-open)");
   cmd->add_option("--submit-to", a.submit_to, "A station's URL: the page's Submit sends the edited job there");
   cmd->add_option("--token-file", a.token_file, "The station's token file, for --submit-to");
+  cmd->add_option("--submit-machine", a.submit_machine,
+                  "The station's machine the edited job is for, for --submit-to (default: the station's first)");
   a.command = cmd;
   return cmd;
 }
@@ -251,12 +253,14 @@ int run_edit(EditArgs& a) {
   if (!a.submit_to.empty()) {
     const std::string token = read_token(a.token_file);
     const std::string name = setup.mesh_name + "-edited";
-    setup.submit = [station = a.submit_to, token, name](const fs::path& job) {
+    std::string target = "/api/jobs?source=job&name=" + http::url_encode(name);
+    if (!a.submit_machine.empty()) target += "&machine=" + http::url_encode(a.submit_machine);
+    setup.submit = [station = a.submit_to, token, target](const fs::path& job) {
       nlohmann::json upload;
       upload["layout"] = nlohmann::json::parse(read_whole(job / "layout.json"));
       upload["design"] = nlohmann::json::parse(read_whole(job / "design.json"));
       const station::HttpReply r =
-          station::http_request(station, "POST", "/api/jobs?source=job&name=" + http::url_encode(name), upload.dump(), token);
+          station::http_request(station, "POST", target, upload.dump(), token);
       if (r.status != 201)
         throw Error(ExitCode::device_error, "the station answered " + std::to_string(r.status) + ": " + r.body);
       return r.body;

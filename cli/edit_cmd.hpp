@@ -17,6 +17,7 @@ struct EditArgs {
   bool open = false;                 ///< xdg-open the URL
   std::string submit_to;             ///< a station's URL: /api/submit sends the saved design there
   std::string token_file;            ///< the station's token, for submit_to
+  std::string submit_machine;        ///< the station's machine the edited job is for (empty: the station's first)
   CLI::App* command = nullptr;       ///< the subcommand (which options were given)
 };
 

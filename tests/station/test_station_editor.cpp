@@ -77,8 +77,11 @@ std::string elephant() {
 }
 
 /// Submits the elephant (grid 4) and waits until it is planned; its id (0 on failure).
-long planned_elephant(Client& c, const StationProcess& station) {
-  const Response r = c.request("POST", "/api/jobs?name=elephant.off&grid=4&sheet=600x400&nest-time=0.5", elephant());
+long planned_elephant(Client& c, const StationProcess& station, const std::string& machine = "") {
+  const Response r = c.request("POST",
+                               "/api/jobs?name=elephant.off&grid=4&sheet=600x400&nest-time=0.5" +
+                                   (machine.empty() ? std::string() : "&machine=" + machine),
+                               elephant());
   EXPECT_EQ(r.status, 201) << r.body;
   if (r.status != 201) return 0;
   const long id = json::parse(r.body).at("id").get<long>();
@@ -134,10 +137,16 @@ TEST(StationEditor, EditsAPlannedJobIntoANewJobThatWaitsForTheOperator) {
   Dir dir("flow");
   long editor_pid = 0;
   {
-    StationProcess station(bin, dir.path / "station");
+    // Two machines; the job is for the second: the edited job must be for it too, not for the
+    // station's first (its programs are made for the machine's profile).
+    const json two_machines = {
+        {"machines",
+         {{{"name", "laser"}, {"device", "sim:grbl"}, {"profile", "grbl-co2-600"}, {"sim_time_scale", 100}},
+          {{"name", "big-laser"}, {"device", "sim:grbl"}, {"profile", "grbl-co2-600"}, {"sim_time_scale", 100}}}}};
+    StationProcess station(bin, dir.path / "station", 1, 100, "sim:grbl", two_machines);
     ASSERT_FALSE(station.url().empty()) << station.log();
     Client c(station.port());
-    const long id = planned_elephant(c, station);
+    const long id = planned_elephant(c, station, "big-laser");
     ASSERT_GT(id, 0);
     const std::string job = "/api/jobs/" + std::to_string(id);
     EXPECT_TRUE(json::parse(c.request("GET", job).body).at("editable").get<bool>());
@@ -181,6 +190,7 @@ TEST(StationEditor, EditsAPlannedJobIntoANewJobThatWaitsForTheOperator) {
         [](const json& x) { return x.at("state") != "queued" && x.at("state") != "planning"; }, 60);
     EXPECT_EQ(e.value("state", ""), "ready") << e.dump() << "\n" << station.log();
     EXPECT_EQ(e.value("source", ""), "job") << e.dump();
+    EXPECT_EQ(e.value("machine", ""), "big-laser") << "the edited job is for the job's machine: " << e.dump();
     for (const json& ev : e.at("events"))
       EXPECT_EQ(ev.at("text").get<std::string>().find("cutting"), std::string::npos) << e.dump();
     const json ms = json::parse(c.request("GET", "/api/machines").body);

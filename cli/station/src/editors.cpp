@@ -145,6 +145,10 @@ EditorSession Station::edit(std::int64_t id, const std::string& station_url) {
                                     "--host", s.config.loopback() ? s.config.host() : std::string("127.0.0.1"),
                                     "--port", "0",
                                     "--submit-to", station_url};
+      if (!j.machine.empty()) {  // the edited job is programmed for the machine the job was for
+        args.push_back("--submit-machine");
+        args.push_back(j.machine);
+      }
       if (s.config.token_required()) {
         args.push_back("--token-file");
         args.push_back(fs::absolute(s.data_dir / "token").string());
