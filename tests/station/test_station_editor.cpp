@@ -203,11 +203,16 @@ TEST(StationEditor, EditsAPlannedJobIntoANewJobThatWaitsForTheOperator) {
     EXPECT_FALSE(e.at("editable").get<bool>()) << e.dump();
     EXPECT_EQ(c.request("POST", "/api/jobs/" + std::to_string(edited) + "/edit").status, 409);
 
+    // The editor's copies and output live in DATA_DIR/edits/ID while it is open, and go with it.
+    const fs::path folder = dir.path / "station" / "data" / "edits" / std::to_string(id);
+    EXPECT_TRUE(fs::exists(folder / "design.json")) << folder;
+
     // The editor killed: the station forgets it and serves on; the next request starts another.
     ASSERT_EQ(::kill(static_cast<pid_t>(editor_pid), SIGKILL), 0);
     r = wait_status(c, job + "/edit", [](int s) { return s == 404; }, 10);
     EXPECT_EQ(r.status, 404) << r.body;
     EXPECT_FALSE(process_exists(editor_pid));  // reaped by the station
+    EXPECT_FALSE(fs::exists(folder)) << "a dead editor's folder is removed";
     EXPECT_EQ(c.request("GET", "/api/machines").status, 200);
     r = c.request("POST", job + "/edit");
     ASSERT_EQ(r.status, 200) << r.body << "\n" << station.log();
@@ -221,6 +226,7 @@ TEST(StationEditor, EditsAPlannedJobIntoANewJobThatWaitsForTheOperator) {
     r = c.request("POST", job + "/edit/close");
     EXPECT_EQ(r.status, 200) << r.body;
     EXPECT_FALSE(process_exists(second_pid));
+    EXPECT_FALSE(fs::exists(folder)) << "a closed editor's folder is removed";
     EXPECT_EQ(c.request("GET", job + "/edit").status, 404);
     EXPECT_EQ(c.request("POST", job + "/edit/close").status, 404);
 
@@ -229,7 +235,9 @@ TEST(StationEditor, EditsAPlannedJobIntoANewJobThatWaitsForTheOperator) {
     ASSERT_EQ(r.status, 200) << r.body;
     editor_pid = json::parse(r.body).at("pid").get<long>();
     EXPECT_TRUE(process_exists(editor_pid));
+    EXPECT_TRUE(fs::exists(folder / "design.json")) << folder;
     EXPECT_EQ(station.stop(), 0) << station.log();
+    EXPECT_FALSE(fs::exists(folder)) << "the station's stop removes its editors' folders";
   }
   EXPECT_FALSE(process_exists(editor_pid));
 }

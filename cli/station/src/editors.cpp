@@ -48,6 +48,7 @@ std::string last_words(std::string text) {
 
 struct Station::Impl::EditorRun {
   Job job;                     // as it was when the editor was asked for (to scrub its paths)
+  fs::path folder;             // DATA_DIR/edits/ID: its copies and output, removed when it ends
   std::string program;         // the station-worker program, its argv and its request
   std::vector<std::string> argv;
   std::string input;
@@ -155,6 +156,7 @@ EditorSession Station::edit(std::int64_t id, const std::string& station_url) {
       }
       run = std::make_shared<Impl::EditorRun>();
       run->job = j;
+      run->folder = dir;
       run->program = s.config.worker_executable.empty() ? "/proc/self/exe" : s.config.worker_executable;
       const fs::path shown = run->program == "/proc/self/exe" ? fs::read_symlink(run->program, ec) : fs::path(run->program);
       run->argv = {shown.empty() ? run->program : shown.string(), "station-worker", "--station-pid",
@@ -247,6 +249,11 @@ void Station::Impl::editors_loop() {
       if (r.ended) {
         if (!r.url.empty()) changed.push_back(id);
         if (r.process) gone.push_back(std::move(r.process));
+        // Its folder goes with it (what it submitted is the station's new job; the copies would
+        // only fill the data folder), before it leaves the map: a new editor of the job waits
+        // for that, so it never finds its fresh copies removed.
+        std::error_code ec;
+        fs::remove_all(r.folder, ec);
         it = editors.erase(it);
       } else {
         ++it;
@@ -273,7 +280,11 @@ void Station::Impl::editors_loop() {
   editors.clear();
   editors_changed.notify_all();
   lock.unlock();
-  for (auto& r : runs) r->process.reset();
+  for (auto& r : runs) {
+    r->process.reset();
+    std::error_code ec;
+    fs::remove_all(r->folder, ec);
+  }
 }
 
 void Station::Impl::stop_editors() {
