@@ -190,13 +190,17 @@ struct Insertion {
   double area = 0;                           // the new piece's area
 };
 
-/// One insertion attempt of `cand` onto pivot board `q` of `m`, sliding along sigma * line.
-/// On failure, `why` (if given) says what stopped it.
-struct AttemptProbe;
-/// `probe`: this attempt's probe_insert (its clipped part is not computed again).
-std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const Board& q, double sigma,
-                                    const Settings& s, const AttemptCache& cache, Refusal* why = nullptr,
-                                    const AttemptProbe* probe = nullptr);
+/// What every insertion attempt starts with, before any clipping: the direction (3D and in the
+/// candidate's plane), the joint on the whole candidate, the direction's index in the cache and,
+/// with the memo, the attempt's memo key. None when q offers no pivot (an angle under 30°, no
+/// joint, no such direction).
+struct AttemptStart {
+  Vec3 d3;
+  Vec2 d2;
+  Joint j0;
+  int dk = -1;
+  WordKey key;  ///< empty without the memo (half-space clipping)
+};
 /// What an attempt is known to give before its joints are planned and cut (search() evaluates
 /// attempts best-first on this): refused already (no pivot at a usable angle, no direction,
 /// nothing outside the shadows), the memo's answer, or an upper bound of the new piece's area —
@@ -207,8 +211,15 @@ struct AttemptProbe {
   std::optional<Insertion> insertion;  ///< known: the memo's answer (empty: refused)
   double bound_mm2 = 0;                ///< bounded: area(insertion) <= bound_mm2
   Region part;                         ///< bounded, exact clipping: the candidate outside the shadows
+  std::optional<AttemptStart> start;   ///< bounded: the attempt's start (the memo had nothing for it)
 };
-AttemptProbe probe_insert(const Model& m, const Candidate& cand, const Board& q, double sigma, const Settings& s,
+/// One insertion attempt of `cand` onto pivot board `q` of `m`, sliding along sigma * line.
+/// On failure, `why` (if given) says what stopped it. `probe`: this attempt's bounded
+/// probe_insert, whose start and clipped part are not computed again.
+std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const Board& q, double sigma,
+                                    const Settings& s, const AttemptCache& cache, Refusal* why = nullptr,
+                                    const AttemptProbe* probe = nullptr);
+AttemptProbe probe_insert(const Candidate& cand, const Board& q, double sigma, const Settings& s,
                           const AttemptCache& cache);
 /// Applies an insertion to a copy of its model: the partners get their slits (which may still
 /// fail: a slit that would sever a partner or loosen one of its joints), the new board goes in.

@@ -312,6 +312,33 @@ std::optional<Insertion> rest_of_attempt(const Model& m, const Candidate& cand, 
 
 }  // namespace
 
+namespace {
+
+std::optional<AttemptStart> start_attempt(const Candidate& cand, const Board& q, double sigma, const Settings& s,
+                                          const AttemptCache& cache) {
+  const PlaneFrame& pf = cand.frame;
+  const CrossingLine lp = crossing_line(pf, q.frame.plane());
+  if (lp.parallel || lp.sin_angle < kMinJointSin) return std::nullopt;
+  AttemptStart a;
+  a.d3 = sigma * lp.dir3;
+  a.d2 = normalized(pf.direction_to_2d(a.d3));
+  a.j0 = plan_joint(pf, cand.region, q, a.d3, s.jp);
+  if (!a.j0.ok) return std::nullopt;
+  a.dk = cache.direction_of(a.d2);
+  if (a.dk < 0) return std::nullopt;
+  // Exact clipping: the rest reads the candidate, q, d (and the direction the shadows were swept
+  // along) and the boards with footprints — the memo's key.
+  if (cache.memo) {
+    a.key = cache.attempt_key;
+    a.key.insert(a.key.end(), {std::bit_cast<std::uint64_t>(sigma), static_cast<std::uint64_t>(q.id), q.version,
+                               std::bit_cast<std::uint64_t>(cache.directions[a.dk].x),
+                               std::bit_cast<std::uint64_t>(cache.directions[a.dk].y)});
+  }
+  return a;
+}
+
+}  // namespace
+
 std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const Board& q, double sigma,
                                     const Settings& s, const AttemptCache& cache, Refusal* why,
                                     const AttemptProbe* probe) {
@@ -320,72 +347,49 @@ std::optional<Insertion> try_insert(const Model& m, const Candidate& cand, const
     return std::nullopt;
   };
   s.budget.check(kConstruction);
-  const PlaneFrame& pf = cand.frame;
-  const CrossingLine lp = crossing_line(pf, q.frame.plane());
-  if (lp.parallel || lp.sin_angle < kMinJointSin) return refuse(Refusal::no_pivot);
-  const Vec3 d3 = sigma * lp.dir3;
-  const Vec2 d2 = normalized(pf.direction_to_2d(d3));
-  const Joint j0 = plan_joint(pf, cand.region, q, d3, s.jp);
-  if (!j0.ok) return refuse(Refusal::no_pivot);
-  const int dk = cache.direction_of(d2);
-  if (dk < 0) return refuse(Refusal::no_pivot);
-  // Exact clipping: the rest reads the candidate, q, d (and the direction the shadows were swept
-  // along) and the boards with footprints — the memo's key.
-  WordKey key;
-  if (cache.memo) {
-    key = cache.attempt_key;
-    key.insert(key.end(), {std::bit_cast<std::uint64_t>(sigma), static_cast<std::uint64_t>(q.id), q.version,
-                           std::bit_cast<std::uint64_t>(cache.directions[dk].x),
-                           std::bit_cast<std::uint64_t>(cache.directions[dk].y)});
-    if (auto hit = cache.memo->find_attempt(key)) {
-      if (!hit->first) return refuse(hit->second);
-      return *hit->first;
-    }
+  // A bounded probe has made the start and found nothing in the memo for it.
+  const bool probed = probe && probe->kind == AttemptProbe::bounded && probe->start;
+  std::optional<AttemptStart> own;
+  if (!probed) {
+    own = start_attempt(cand, q, sigma, s, cache);
+    if (!own) return refuse(Refusal::no_pivot);
+    if (cache.memo)
+      if (auto hit = cache.memo->find_attempt(own->key)) {
+        if (!hit->first) return refuse(hit->second);
+        return *hit->first;
+      }
   }
+  const AttemptStart& a = probed ? *probe->start : *own;
   Refusal reason = Refusal::none;
-  const Region* clipped = probe && probe->kind == AttemptProbe::bounded && s.mode == ClipMode::exact ? &probe->part : nullptr;
-  std::optional<Insertion> out = rest_of_attempt(m, cand, q, s, cache, d3, d2, j0, dk, &reason, clipped);
-  if (cache.memo)
-    cache.memo->store_attempt(std::move(key), out ? std::make_shared<const Insertion>(*out) : nullptr, reason);
+  const Region* clipped = probed && s.mode == ClipMode::exact ? &probe->part : nullptr;
+  std::optional<Insertion> out = rest_of_attempt(m, cand, q, s, cache, a.d3, a.d2, a.j0, a.dk, &reason, clipped);
+  if (cache.memo) cache.memo->store_attempt(a.key, out ? std::make_shared<const Insertion>(*out) : nullptr, reason);
   if (!out && why) *why = reason;
   return out;
 }
 
-AttemptProbe probe_insert(const Model& m, const Candidate& cand, const Board& q, double sigma, const Settings& s,
+AttemptProbe probe_insert(const Candidate& cand, const Board& q, double sigma, const Settings& s,
                           const AttemptCache& cache) {
-  (void)m;
   s.budget.check(kConstruction);
   AttemptProbe out;
-  const PlaneFrame& pf = cand.frame;
-  const CrossingLine lp = crossing_line(pf, q.frame.plane());
-  if (lp.parallel || lp.sin_angle < kMinJointSin) return out;
-  const Vec3 d3 = sigma * lp.dir3;
-  const Vec2 d2 = normalized(pf.direction_to_2d(d3));
-  const Joint j0 = plan_joint(pf, cand.region, q, d3, s.jp);
-  if (!j0.ok) return out;
-  const int dk = cache.direction_of(d2);
-  if (dk < 0) return out;
-  if (cache.memo) {  // the same key as try_insert's
-    WordKey key = cache.attempt_key;
-    key.insert(key.end(), {std::bit_cast<std::uint64_t>(sigma), static_cast<std::uint64_t>(q.id), q.version,
-                           std::bit_cast<std::uint64_t>(cache.directions[dk].x),
-                           std::bit_cast<std::uint64_t>(cache.directions[dk].y)});
-    if (auto hit = cache.memo->find_attempt(key)) {
+  std::optional<AttemptStart> a = start_attempt(cand, q, sigma, s, cache);
+  if (!a) return out;
+  if (cache.memo)
+    if (auto hit = cache.memo->find_attempt(a->key)) {
       out.kind = AttemptProbe::known;
       if (hit->first) out.insertion = *hit->first;
       return out;
     }
-  }
-  if (s.mode != ClipMode::exact) {
-    out.kind = AttemptProbe::bounded;
+  if (s.mode == ClipMode::exact) {
+    const Vec2 keep = cand.frame.to_2d(a->j0.meet3) - (0.25 * a->j0.overlap_mm) * a->d2;
+    out.part = component_containing(difference(cand.region, cache.shadows[a->dk]), keep);
+    if (out.part.empty()) return out;
+    out.bound_mm2 = area(out.part);
+  } else {
     out.bound_mm2 = cand.area;
-    return out;
   }
-  const Vec2 keep = pf.to_2d(j0.meet3) - (0.25 * j0.overlap_mm) * d2;
-  out.part = component_containing(difference(cand.region, cache.shadows[dk]), keep);
-  if (out.part.empty()) return out;
   out.kind = AttemptProbe::bounded;
-  out.bound_mm2 = area(out.part);
+  out.start = std::move(a);
   return out;
 }
 
@@ -628,17 +632,16 @@ SearchResult search(const std::vector<Candidate>& cands, const std::vector<int>&
       double sigma;
     };
     std::vector<Task> tasks;
+    std::vector<std::size_t> need;  // the models the candidate is tried on (their caches: one per core at once)
     for (std::size_t mi = 0; mi < models.size(); ++mi) {
       const Model& m = *models[mi];
       if (m.uses(cand.key)) continue;
       if (m.boards.empty()) continue;  // the first board needs no attempt
+      need.push_back(mi);
       for (std::size_t b = 0; b < m.boards.size(); ++b)
         for (double sigma : {1.0, -1.0}) tasks.push_back({mi, static_cast<int>(b), sigma});
     }
     std::vector<AttemptCache> caches(models.size());
-    std::vector<std::size_t> need;  // the models the candidate is tried on: one per core at once
-    for (std::size_t mi = 0; mi < models.size(); ++mi)
-      if (!models[mi]->uses(cand.key) && !models[mi]->boards.empty()) need.push_back(mi);
     parallel_for(need.size(), [&](std::size_t k) { caches[need[k]] = make_cache(*models[need[k]], cand, s, shadow_cache); });
     // Children: every parent unchanged (the candidate skipped) and every successful insertion,
     // taken in the order of their estimate (the parent's area plus the new piece's: an upper
@@ -669,7 +672,7 @@ SearchResult search(const std::vector<Candidate>& cands, const std::vector<int>&
     parallel_for(tasks.size(), [&](std::size_t i) {
       const Task& t = tasks[i];
       const Model& m = *models[t.model];
-      probes[i] = probe_insert(m, cand, *m.boards[t.pivot], t.sigma, s, caches[t.model]);
+      probes[i] = probe_insert(cand, *m.boards[t.pivot], t.sigma, s, caches[t.model]);
     });
     std::vector<std::optional<Insertion>> results(tasks.size());
     for (std::size_t i = 0; i < tasks.size(); ++i) {
@@ -695,6 +698,7 @@ SearchResult search(const std::vector<Candidate>& cands, const std::vector<int>&
         const int ti = pending[next_pending + k].insertion;
         results[ti] = try_insert(m, cand, *m.boards[t.pivot], t.sigma, s, caches[t.model], nullptr, &probes[ti]);
         probes[ti].part.clear();
+        probes[ti].start.reset();
       });
       for (std::size_t k = 0; k < n; ++k) {
         Item it = pending[next_pending + k];
