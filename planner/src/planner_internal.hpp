@@ -4,6 +4,7 @@
 // models, the footprint/shadow cache, the search with its recorded trajectory, and the whole
 // pipeline as one function that a session can feed its caches to.
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <map>
@@ -51,6 +52,19 @@ struct Hasher {
     return *this;
   }
   Hasher& mix_u(std::uint64_t v) { return mix(static_cast<std::int64_t>(v)); }
+  /// A region's vertices on Clipper's integer grid (exact: its booleans put them there), rings
+  /// and polygons told apart.
+  Hasher& mix_region(const Region& r) {
+    for (const auto& poly : r) {
+      for (Vec2 v : poly.outer) mix(std::llround(v.x / kPolygonResolution_mm)).mix(std::llround(v.y / kPolygonResolution_mm));
+      for (const auto& hole : poly.holes) {
+        mix(-1);
+        for (Vec2 v : hole) mix(std::llround(v.x / kPolygonResolution_mm)).mix(std::llround(v.y / kPolygonResolution_mm));
+      }
+      mix(-2);
+    }
+    return *this;
+  }
   Hasher& mix_bits(double d) {  // the exact bits: -0.0 and 0.0 differ, as they do for the slicer
     std::int64_t v = 0;
     std::memcpy(&v, &d, sizeof v);

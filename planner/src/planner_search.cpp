@@ -49,16 +49,7 @@ bool cut_partner(Board& b, std::uint64_t key, const Joint& j, int new_id, double
   WordKey cut_key;
   std::optional<std::shared_ptr<const Region>> hit;
   if (memo) {
-    Hasher h;
-    for (const auto& poly : j.cut_q) {
-      for (Vec2 v : poly.outer) h.mix(std::llround(v.x / kPolygonResolution_mm)).mix(std::llround(v.y / kPolygonResolution_mm));
-      for (const auto& hole : poly.holes) {
-        h.mix(-1);
-        for (Vec2 v : hole) h.mix(std::llround(v.x / kPolygonResolution_mm)).mix(std::llround(v.y / kPolygonResolution_mm));
-      }
-      h.mix(-2);
-    }
-    cut_key = {b.version, h.h, std::bit_cast<std::uint64_t>(min_feature)};
+    cut_key = {b.version, Hasher().mix_region(j.cut_q).h, std::bit_cast<std::uint64_t>(min_feature)};
     hit = memo->find_cut(cut_key);
   }
   if (hit) {
@@ -110,16 +101,7 @@ std::uint64_t Settings::hash() const {
 }
 
 std::uint64_t version_of(const Board& b, std::uint64_t cand_key) {
-  Hasher h;
-  h.mix_u(cand_key);
-  for (const auto& poly : b.material) {
-    for (Vec2 v : poly.outer) h.mix(std::llround(v.x / kPolygonResolution_mm)).mix(std::llround(v.y / kPolygonResolution_mm));
-    for (const auto& hole : poly.holes) {
-      h.mix(-1);
-      for (Vec2 v : hole) h.mix(std::llround(v.x / kPolygonResolution_mm)).mix(std::llround(v.y / kPolygonResolution_mm));
-    }
-  }
-  return h.h;
+  return Hasher().mix_u(cand_key).mix_region(b.material).h;
 }
 
 // ------------------------------------------------------------------------------------------------
