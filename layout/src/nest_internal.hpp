@@ -1,0 +1,256 @@
+#pragma once
+/// \file nest_internal.hpp
+/// The nester's private types (see nest.hpp for the interface): concave parts with holes onto sheets or a strip, without overlap.
+///
+/// Method. Everything runs on Clipper's 64-bit integer grid, where booleans are exact:
+///  - Each part, in each allowed rotation, is grown by spacing/2 (holes shrink by as much). Only
+///    ever on the safe side (the nesting shape always contains the part plus spacing/2), it is
+///    then simplified: slits and concavities too narrow for any part are filled (a mitred
+///    closing, with a spacing only), and outlines with many vertices are grown a little more and
+///    Douglas–Peucker-simplified within that growth (coarser while the part needs more than
+///    kMaxPieces convex pieces). It is then cut into convex pieces (ear clipping +
+///    Hertel–Mehlhorn; holes are cut open first).
+///  - The no-fit polygon NFP(A, B) = A ⊕ (−B) is the union of the convex sums of the pieces: exact,
+///    with its real holes and concavities, so a part can slide into a notch, a concavity or a hole
+///    of another. NFPs depend only on (shape, rotation, shape, rotation), never on positions, and
+///    are cached (lazily, once, thread-safely); quarter-turn rotations of a part are exact integer
+///    rotations, so NFP(R A, R B) = R NFP(A, B) is computed once per relative rotation.
+///  - Placing a part: feasible reference positions = inner-fit rectangle of the usable sheet minus
+///    the union of the NFPs of the parts already there (Clipper differences over x windows from
+///    the left, each with only the NFPs that reach into it, starting where the previous part of
+///    that shape found nothing: feasible sets only shrink; strip: a layout keeps these bounds per
+///    position, so a candidate that re-places from position k starts from the base's bounds at k;
+///    vertices of an NFP beyond one side of the window are dropped, keeping the first and the last
+///    of each run, which changes nothing inside it). The part goes to the bottom-left-most
+///    feasible vertex (least x of its left edge, then least y) over its allowed rotations. Sheets
+///    are filled first-fit: the first sheet where the part fits.
+///  - A search over the order and the rotations of the parts: late-acceptance hill climbing over
+///    swap / insert / rotate moves (moves between identical parts are skipped); each step
+///    evaluates a fixed-size batch of candidates in parallel and keeps the best; after a long
+///    stall it restarts from the best, shaken. It starts from the best of a few greedy orders
+///    (area, extent descending); a candidate re-places only from its first changed position on.
+///    Sheets: the score is (sheet count, area on the last sheet, ...). Strip: the search looks for
+///    a layout that fits a target length 1% (later less) shorter than the best so far, scoring
+///    the area that does not fit (placed after the rest), which guides it much better than the
+///    length alone. A candidate that could not be accepted anyway (more area left over than both
+///    the current layout and the late-acceptance entry) stops decoding as soon as that is certain.
+///    Half of the strip moves target a part that did not fit: it moves earlier in the order or
+///    swaps with a smaller placed part.
+///  - Strip, the last kOmShare of the budget: overlap minimisation from the best layout (see
+///    compress(): shorten the strip by a slice, then separate the parts again by guided local
+///    search on a loss from their penetration depths, measured on the same cached NFPs; a failed
+///    separation is kept in a pool and disrupted rather than given up). Each separation pass runs
+///    kWorkers workers from the same state, one per thread, and keeps the best. Its layouts are
+///    checked exactly before they are used.
+/// Why not libnest2d: it overlaps concave parts (it nests convex hulls or gets NFPs of concave
+/// shapes wrong), which would cut slits through neighbouring tiles; here every NFP is exact.
+///
+/// Degenerate fits (a part that fills a gap exactly) would leave a feasible region of zero area,
+/// which Clipper drops; so the nesting shapes are shrunk by kEps grid units and the inner-fit
+/// rectangle grown by as much (positions are then clamped back into the true inner-fit
+/// rectangle): two parts may overlap by at most ~2 kEps grid units (4e-4 mm on sheets).
+///
+/// Determinism: the search draws its moves from a generator seeded by (seed, step, candidate), a
+/// batch has a fixed size whatever the thread count and ties go to the lowest index, so the result
+/// depends only on the seed and max_evaluations (unless time_limit_s stops the search first); the
+/// switch to overlap minimisation comes at kOmShare of the evaluations (or of the time), each of its
+/// moves counts as an evaluation, its workers have fixed seeds and the best pass is chosen by its
+/// loss (ties: the first worker), whoever ran it.
+///
+/// Files: nest_shapes.cpp (nesting shapes and no-fit polygons), nest_decode.cpp (bottom-left
+/// fill), nest_search.cpp (the search over orders and rotations), nest_overlap.cpp (overlap
+/// minimisation), nest.cpp (the public functions).
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "crdbrd/layout/nest.hpp"
+#include "nest_geometry.hpp"
+
+namespace crdbrd::layout::nest_detail {
+
+namespace CL = ClipperLib;
+using namespace nestgeo;
+
+constexpr cInt kEps = 2;            // grid units of tolerance for exact fits (see the top)
+constexpr int kBatch = 4;        // candidates per search step (fixed: determinism)
+constexpr int kHistory = 12;     // late-acceptance history length
+constexpr int kStall = 40;
+// Strip: percent of the search moves that move a part that did not fit the target length.
+constexpr int kTargeted = 50;
+constexpr long kKick = 300;      // steps without a new best before a restart from the best, shaken
+// Overlap minimisation (strip, see compress()).
+constexpr double kOmShare = 0.9;     // share of the budget (time and evaluations) it gets
+constexpr int kWorkers = 2;          // separation workers per pass (the best pass is kept)
+constexpr double kExploreShare = 0.8;  // of its budget: exploration, the rest compression
+constexpr double kExploreStep = 0.001;  // exploration: shrink after a success, share of the length
+constexpr double kCompressFrom = 0.0005, kCompressTo = 0.00001;  // compression slices, same
+constexpr int kExploreNoImprove = 200, kExploreStrikes = 3;  // separation: passes without gain, strikes
+constexpr int kCompressNoImprove = 100, kCompressStrikes = 5;
+constexpr int kContainerSamples = 50;  // samples per move over the whole strip
+constexpr int kFocusSamples = 25;      // samples per move within the part's size around it
+constexpr int kDescents = 3;           // best samples refined by coordinate descent
+constexpr double kUnique = 0.05;       // samples closer than this x least extent are the same
+constexpr double kCoarse0 = 0.25, kCoarse1 = 0.02;  // descent steps (x least extent): first
+constexpr double kFine0 = 0.01, kFine1 = 0.001;     // and final refinement
+constexpr double kStepUp = 1.1, kStepDown = 0.5;    // descent step on success / failure
+constexpr double kWeightMin = 1.2, kWeightMax = 2.0;  // weight growth of an overlapping pair
+constexpr double kWeightDecay = 0.95;                 // and decay of the others (never below 1)
+constexpr double kEpsDiam = 0.01;      // least loss of an overlap, x the larger diameter
+constexpr double kLargeShare = 0.75;   // disruption: large parts make up this share of the area
+constexpr double kPoolSpread = 0.25;   // pool choice: |N(0, this)| x pool size
+constexpr std::size_t kPool = 32;      // failed layouts kept at one length
+constexpr double kSimplifyRel = 4e-4;  // simplification tolerance / part size
+constexpr std::size_t kSimplifyAbove = 24;  // vertices; fewer: exact shape
+constexpr std::size_t kMaxPieces = 20;      // convex pieces per part before it is coarsened
+
+using Clock = std::chrono::steady_clock;
+
+inline Vec2 rotate(Vec2 p, double deg) {
+  double d = std::fmod(deg, 360.0);
+  if (d < 0) d += 360;
+  if (d == 0) return p;
+  if (d == 90) return {-p.y, p.x};
+  if (d == 180) return {-p.x, -p.y};
+  if (d == 270) return {p.y, -p.x};
+  const double a = deg * std::numbers::pi / 180.0;
+  const double c = std::cos(a), s = std::sin(a);
+  return {c * p.x - s * p.y, s * p.x + c * p.y};
+}
+
+
+/// One part type in one rotation, in grid units, with its reference point at the origin.
+struct Orient {
+  double deg = 0;
+  Box box;                   // the true (rotated) part
+  Box nbox;                  // its nesting shape (the pieces' bounds)
+  double maxx_mm = 0;        // true rotated extent to the right of the reference, mm
+  std::vector<Path> pieces;  // convex pieces of the nesting shape
+  int canon = -1;            // the orient of the same type these pieces are an exact quarter-turn
+  int quarter = 0;           // rotation of: pieces = R(90 deg * quarter) canon.pieces; -1: not so
+  int type = 0;
+};
+
+inline IntPoint quarter_turn(IntPoint p, int q) {
+  switch (q & 3) {
+    case 1: return {-p.Y, p.X};
+    case 2: return {-p.X, -p.Y};
+    case 3: return {p.Y, -p.X};
+    default: return p;
+  }
+}
+inline Path quarter_turn(const Path& path, int q) {
+  Path out(path.size());
+  for (std::size_t i = 0; i < path.size(); ++i) out[i] = quarter_turn(path[i], q);
+  return out;
+}
+// Quarter turns from `from` to `to` degrees, or -1 when that is not a multiple of 90.
+inline int quarters(double from, double to) {
+  const double q = (to - from) / 90.0;
+  const double r = std::round(q);
+  if (std::abs(q - r) > 1e-12) return -1;
+  return int(((long long)r % 4 + 4) % 4);
+}
+
+struct Nfp {
+  Paths paths;
+  Box box;
+  std::vector<Box> ring_box;          // per path
+  std::vector<signed char> ring_sign;  // per path: +1 outer (counter-clockwise), -1 hole
+};
+
+struct Placed {
+  int item = 0, orient = 0, sheet = 0;  // sheet -1: deferred (did not fit the target length)
+  cInt x = 0, y = 0;
+};
+
+struct Score {
+  int sheets = 0;
+  double a = 0, b = 0;
+  friend bool operator<(const Score& l, const Score& r) {
+    if (l.sheets != r.sheets) return l.sheets < r.sheets;
+    if (l.a != r.a) return l.a < r.a;
+    return l.b < r.b;
+  }
+  friend bool operator<=(const Score& l, const Score& r) { return !(r < l); }
+};
+
+struct Genome {
+  std::vector<int> order;  // items in placement order
+  std::vector<int> rot;    // per item: index into its rotations, or -1 = best of all
+};
+
+struct Layout {
+  Genome genome;
+  std::vector<Placed> placed;    // in placement order, one per item (sheet -1: deferred)
+  std::vector<Placed> deferred;  // strip: the parts that did not fit the target length, placed after
+  cInt target = 0;               // strip: the length the layout was decoded for
+  // Strip: before part k is placed, no feasible position of orient o lies left of
+  // lower[k * orients + o] (see best_position); a decode from k on starts from there.
+  std::vector<cInt> lower;
+  Score score;
+  bool valid = false;
+  bool rejected = false;  // strip: decode stopped, the score would have exceeded its bound
+};
+
+class Nester {
+ public:
+  Nester(const std::vector<NestItem>& items, bool strip, double width_mm, double height_mm,
+         const NestOptions& options)
+      : items_(items), strip_(strip), options_(options) {
+    prepare(width_mm, height_mm);
+  }
+
+  Layout run(long& evaluations);
+  double scale() const { return scale_; }
+  const Orient& orient(int o) const { return orients_[o]; }
+  Vec2 center(int item) const { return centers_[item]; }
+
+ private:
+  void prepare(double width_mm, double height_mm);
+  const Nfp& nfp(int fixed, int moving);
+  bool best_position(int o, const std::vector<const Placed*>& on_sheet, cInt xmax, IntPoint& pos,
+                     cInt& lower);
+  bool decode(Layout& out, const Layout* base, std::size_t from, const Clock::time_point* deadline,
+              const Score* reject_above = nullptr);
+  bool fits_length(const Orient& o, cInt xmax) const {
+    return xmax - margin_ - (o.box.maxx - o.box.minx) >= -1;
+  }
+  Genome mutate(const Genome& g, std::mt19937_64& rng, std::size_t& first,
+                const Layout* layout = nullptr) const;
+  bool fits_empty(const Orient& o) const;
+  // Overlap minimisation (strip): see compress().
+  double penetration(int fixed, int moving, cInt tx, cInt ty);
+  Layout compress(const Layout& start, long budget, Clock::time_point deadline, std::uint64_t seed,
+                  int workers, int threads, long& used);
+
+  const std::vector<NestItem>& items_;
+  bool strip_;
+  NestOptions options_;
+  double scale_ = 1e4;
+  cInt W_ = 0, H_ = 0, margin_ = 0;
+  std::vector<Orient> orients_;
+  std::vector<std::vector<int>> item_orients_;
+  std::vector<int> item_type_;
+  std::vector<double> item_area_;  // grid units squared, true shape
+  std::vector<Vec2> centers_;      // mm: internal frame = item frame shifted by -center
+  double usable_area_ = 0;
+  std::unique_ptr<std::once_flag[]> nfp_flags_, canon_flags_;
+  std::unique_ptr<std::atomic<bool>[]> nfp_ready_;  // fast path past nfp_flags_ once computed
+  std::vector<Nfp> nfp_cache_, canon_cache_;
+};
+
+inline std::uint64_t mix(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+}  // namespace crdbrd::layout::nest_detail
