@@ -8,9 +8,7 @@
 
 namespace crdbrd::layout {
 
-namespace {
-
-using namespace nest_detail;
+namespace nest_detail {
 
 std::vector<Placed> all_placed(const Layout& layout) {
   std::vector<Placed> out;
@@ -32,7 +30,9 @@ std::vector<NestPlacement> to_placements(const Nester& nester, const Layout& lay
   return out;
 }
 
-}  // namespace
+}  // namespace nest_detail
+
+using namespace nest_detail;
 
 PolygonWithHoles placed(const PolygonWithHoles& shape, const Placement2& placement) {
   PolygonWithHoles out;
@@ -51,7 +51,7 @@ SheetNestResult nest_sheets(const std::vector<NestItem>& items, double sheet_wid
                             double sheet_height_mm, const NestOptions& options) {
   SheetNestResult result;
   if (items.empty()) return result;
-  Nester nester(items, false, sheet_width_mm, sheet_height_mm, options);
+  Nester nester(items, {NestBin{sheet_width_mm, sheet_height_mm, {}, NestBin::kUnlimited, ""}}, options);
   const Layout best = nester.run(result.evaluations);
   result.placements = to_placements(nester, best);
   result.sheet_count = best.score.sheets;
@@ -62,7 +62,7 @@ StripNestResult nest_strip(const std::vector<NestItem>& items, double strip_heig
                            const NestOptions& options) {
   StripNestResult result;
   if (items.empty()) return result;
-  Nester nester(items, true, 0, strip_height_mm, options);
+  Nester nester(items, strip_height_mm, options);
   const Layout best = nester.run(result.evaluations);
   result.placements = to_placements(nester, best);
   double len = 0;

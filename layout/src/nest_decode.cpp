@@ -10,13 +10,13 @@ namespace crdbrd::layout::nest_detail {
 // The bottom-left-most feasible reference position of orient o among the parts on a sheet.
 // `lower`: no feasible position lies left of it (the feasible set only shrinks as parts are
 // added, so a decode passes back what it learnt); updated on return.
-bool Nester::best_position(int o, const std::vector<const Placed*>& on_sheet, cInt xmax,
+bool Nester::best_position(int o, const std::vector<const Placed*>& on_sheet, const Rect& usable,
                            IntPoint& pos, cInt& lower) {
   const Orient& ori = orients_[o];
-  if (!fits_empty(ori) || !fits_length(ori, xmax)) return false;
+  if (!fits(ori, usable)) return false;
   // True inner-fit rectangle [x0, x1] x [y0, y1] (may be empty by rounding: x1 = x0 - 1).
-  const cInt x0 = margin_ - ori.box.minx, x1 = std::max(x0, xmax - margin_ - ori.box.maxx);
-  const cInt y0 = margin_ - ori.box.miny, y1 = std::max(y0, H_ - margin_ - ori.box.maxy);
+  const cInt x0 = usable.x0 - ori.box.minx, x1 = std::max(x0, usable.x1 - ori.box.maxx);
+  const cInt y0 = usable.y0 - ori.box.miny, y1 = std::max(y0, usable.y1 - ori.box.maxy);
   if (on_sheet.empty()) {
     pos = {x0, y0};
     return true;
@@ -96,14 +96,27 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
   std::vector<double> used;
   out.placed.reserve(n);
   out.deferred.reserve(n);
+  // Sheets: a sheet opens with its kind's keep-out regions on it.
+  auto keep_out = [&](std::size_t s) {
+    std::vector<const Placed*> on;
+    if (strip_ || s >= seq_.size()) return on;
+    for (const Placed& k : kinds_[std::size_t(seq_[s])].keep_out) on.push_back(&k);
+    return on;
+  };
+  auto open_sheet = [&] {
+    sheets.push_back(keep_out(sheets.size()));
+    used.push_back(0);
+  };
+  auto usable = [&](std::size_t s, cInt bound) {
+    return strip_ ? strip_rect(bound) : kinds_[std::size_t(seq_[s])].usable;
+  };
   for (const Placed& p : out.placed) {
     if (p.sheet < 0) continue;
-    if (p.sheet >= int(sheets.size())) sheets.resize(p.sheet + 1), used.resize(p.sheet + 1, 0);
+    while (p.sheet >= int(sheets.size())) open_sheet();
     sheets[p.sheet].push_back(&p);
     used[p.sheet] += item_area_[p.item];
   }
-  if (sheets.empty()) sheets.emplace_back(), used.push_back(0);
-  static const std::vector<const Placed*> kEmpty;
+  if (sheets.empty() && (strip_ || !seq_.empty())) open_sheet();
   // Per sheet and orient: no feasible position left of this x (see best_position).
   std::vector<std::vector<cInt>> lower;
   const std::size_t O = orients_.size();
@@ -125,18 +138,24 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
     for (int pass = 0; pass < 2 && !found; ++pass) {
       if (pass == 1) {  // the chosen rotation cannot fit at all (another one can): try all
         bool any = false;
-        for (int o : choices) any = any || (fits_empty(orients_[o]) && fits_length(orients_[o], bound));
+        for (int o : choices)
+          for (std::size_t s = 0; s < (strip_ ? 1 : kinds_.size()) && !any; ++s)
+            any = fits(orients_[o], strip_ ? strip_rect(bound) : kinds_[s].usable);
         if (any || choices.size() == item_orients_[item].size()) break;
         choices = item_orients_[item];
       }
       for (std::size_t s = 0; s <= sheets.size() && !found; ++s) {
         if (strip_ && s > 0) break;
-        if (s < sheets.size() && !strip_ && used[s] + item_area_[item] > usable_area_ * 1.0001) continue;
-        const auto& on = s < sheets.size() ? sheets[s] : kEmpty;
+        if (!strip_ && s >= seq_.size()) break;  // no more stock
+        const double on_area = s < used.size() ? used[s] : 0;
+        if (!strip_ && on_area + item_area_[item] > kinds_[std::size_t(seq_[s])].usable_area * 1.0001) continue;
+        const std::vector<const Placed*> fresh = s < sheets.size() ? std::vector<const Placed*>{} : keep_out(s);
+        const auto& on = s < sheets.size() ? sheets[s] : fresh;
+        const Rect rect = usable(s, bound);
         if (lower.size() <= s) lower.resize(s + 1, std::vector<cInt>(orients_.size(), -(cInt(1) << 60)));
         for (int o : choices) {
           IntPoint pos;
-          if (!best_position(o, on, bound, pos, lower[s][std::size_t(o)])) continue;
+          if (!best_position(o, on, rect, pos, lower[s][std::size_t(o)])) continue;
           const std::pair<cInt, cInt> key{pos.X + orients_[o].box.minx, pos.Y + orients_[o].box.miny};
           if (!found || key < best_key) {
             best_key = key;
@@ -149,7 +168,7 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
     return found;
   };
   auto commit = [&](const Placed& p) {
-    if (p.sheet >= int(sheets.size())) sheets.emplace_back(), used.push_back(0);
+    while (p.sheet >= int(sheets.size())) open_sheet();
     sheets[p.sheet].push_back(&p);
     used[p.sheet] += item_area_[p.item];
   };
@@ -170,7 +189,7 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
       out.placed.push_back(best);
       commit(out.placed.back());
     } else {
-      if (!strip_) return false;  // cannot happen: prepare() checked every part fits a sheet
+      if (!strip_ && !allow_unplaced_) return false;  // the stock cannot hold the parts
       Placed d;
       d.item = item;
       d.sheet = -1;
@@ -184,7 +203,7 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
   }
   // Strip: what did not fit the target length goes into the unbounded strip, in order.
   for (const Placed& p : out.placed) {
-    if (p.sheet >= 0) continue;
+    if (p.sheet >= 0 || !strip_) continue;
     if (deadline && Clock::now() > *deadline) return false;
     Placed best;
     if (!place(p.item, W_, best)) return false;
@@ -205,7 +224,15 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
       }
   } else {
     sc.sheets = int(sheets.size());
+    for (std::size_t s = 0; s < sheets.size(); ++s) {
+      const Kind& k = kinds_[std::size_t(seq_[s])];
+      sc.stock += double(k.w) * double(k.h);
+    }
     for (const Placed& p : out.placed) {
+      if (p.sheet < 0) {  // unplaced (allow_unplaced_): counts as a sheet's worth of stock each
+        sc.stock += double(W_) * double(H_);
+        continue;
+      }
       const double right = double(p.x + orients_[p.orient].box.maxx);
       if (p.sheet == sc.sheets - 1) sc.a += item_area_[p.item];
       sc.b += double(p.sheet) * double(W_) + right;

@@ -167,13 +167,31 @@ struct Nfp {
 
 struct Placed {
   int item = 0, orient = 0, sheet = 0;  // sheet -1: deferred (did not fit the target length)
-  cInt x = 0, y = 0;
+  cInt x = 0, y = 0;                    // item -1: a keep-out region of a remnant
+};
+
+// A usable rectangle (inside the margins), grid units, in a sheet's own frame.
+struct Rect {
+  cInt x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+};
+
+// One kind of stock, grid units. Its keep-out regions are orients of their own (their NFPs are
+// cached like the parts'), placed with their reference at the sheet's origin.
+struct Kind {
+  cInt w = 0, h = 0;
+  Rect usable;
+  double usable_area = 0;     // the usable rectangle less the keep-out regions in it
+  std::vector<Placed> keep_out;  // item -1, orient, at (0, 0)
+  int count = 1;              // NestBin::kUnlimited: as many as needed
+  std::string name;
 };
 
 struct Score {
+  double stock = 0;  // sheets: the used sheets' area (grid units squared); strip: 0
   int sheets = 0;
   double a = 0, b = 0;
   friend bool operator<(const Score& l, const Score& r) {
+    if (l.stock != r.stock) return l.stock < r.stock;
     if (l.sheets != r.sheets) return l.sheets < r.sheets;
     if (l.a != r.a) return l.a < r.a;
     return l.b < r.b;
@@ -199,48 +217,74 @@ struct Layout {
   bool rejected = false;  // strip: decode stopped, the score would have exceeded its bound
 };
 
+class Separator;
+
 class Nester {
  public:
-  Nester(const std::vector<NestItem>& items, bool strip, double width_mm, double height_mm,
-         const NestOptions& options)
-      : items_(items), strip_(strip), options_(options) {
-    prepare(width_mm, height_mm);
+  // A strip of the given height.
+  Nester(const std::vector<NestItem>& items, double strip_height_mm, const NestOptions& options)
+      : items_(items), strip_(true), options_(options) {
+    prepare({NestBin{0, strip_height_mm, {}, 1, "strip"}});
+  }
+  // Sheets of the given stock; the bottom-left search fills them in the order of sequence()
+  // (by default every sheet available, the stock's order, unlimited kinds repeated).
+  Nester(const std::vector<NestItem>& items, const std::vector<NestBin>& stock, const NestOptions& options)
+      : items_(items), strip_(false), options_(options) {
+    prepare(stock);
   }
 
   Layout run(long& evaluations);
   double scale() const { return scale_; }
   const Orient& orient(int o) const { return orients_[o]; }
   Vec2 center(int item) const { return centers_[item]; }
-
- private:
-  void prepare(double width_mm, double height_mm);
-  const Nfp& nfp(int fixed, int moving);
-  bool best_position(int o, const std::vector<const Placed*>& on_sheet, cInt xmax, IntPoint& pos,
-                     cInt& lower);
+  const std::vector<Kind>& kinds() const { return kinds_; }
+  double item_area(int item) const { return item_area_[std::size_t(item)]; }
+  std::size_t items() const { return items_.size(); }
+  const std::vector<int>& item_orients(int item) const { return item_orients_[std::size_t(item)]; }
+  int item_type(int item) const { return item_type_[std::size_t(item)]; }
+  cInt margin() const { return margin_; }
+  const NestOptions& options() const { return options_; }
+  // Sheets: the kinds of the sheets the bottom-left fill opens, in order; a part that fits none
+  // of them is left unplaced (sheet -1) when allow_unplaced, else the decode fails.
+  void set_sequence(std::vector<int> kinds, bool allow_unplaced) {
+    seq_ = std::move(kinds);
+    allow_unplaced_ = allow_unplaced;
+  }
+  const std::vector<int>& sequence() const { return seq_; }
   bool decode(Layout& out, const Layout* base, std::size_t from, const Clock::time_point* deadline,
               const Score* reject_above = nullptr);
-  bool fits_length(const Orient& o, cInt xmax) const {
-    return xmax - margin_ - (o.box.maxx - o.box.minx) >= -1;
+  bool fits(const Orient& o, const Rect& r) const {
+    return (r.x1 - r.x0) - (o.box.maxx - o.box.minx) >= -1 && (r.y1 - r.y0) - (o.box.maxy - o.box.miny) >= -1;
   }
+  // How deep a part of orient `moving` at t (relative to one of orient `fixed`) penetrates it.
+  double penetration(int fixed, int moving, cInt tx, cInt ty);
+  const Nfp& nfp(int fixed, int moving);
+
+ private:
+  friend class Separator;
+  void prepare(const std::vector<NestBin>& stock);
+  bool best_position(int o, const std::vector<const Placed*>& on_sheet, const Rect& usable, IntPoint& pos,
+                     cInt& lower);
   Genome mutate(const Genome& g, std::mt19937_64& rng, std::size_t& first,
                 const Layout* layout = nullptr) const;
-  bool fits_empty(const Orient& o) const;
   // Overlap minimisation (strip): see compress().
-  double penetration(int fixed, int moving, cInt tx, cInt ty);
   Layout compress(const Layout& start, long budget, Clock::time_point deadline, std::uint64_t seed,
                   int workers, int threads, long& used);
+  Rect strip_rect(cInt xmax) const { return {margin_, xmax - margin_, margin_, H_ - margin_}; }
 
   const std::vector<NestItem>& items_;
   bool strip_;
   NestOptions options_;
   double scale_ = 1e4;
-  cInt W_ = 0, H_ = 0, margin_ = 0;
+  cInt W_ = 0, H_ = 0, margin_ = 0;  // strip: W_ a length no layout needs; sheets: unused
+  std::vector<Kind> kinds_;
+  std::vector<int> seq_;
+  bool allow_unplaced_ = false;
   std::vector<Orient> orients_;
   std::vector<std::vector<int>> item_orients_;
   std::vector<int> item_type_;
   std::vector<double> item_area_;  // grid units squared, true shape
   std::vector<Vec2> centers_;      // mm: internal frame = item frame shifted by -center
-  double usable_area_ = 0;
   std::unique_ptr<std::once_flag[]> nfp_flags_, canon_flags_;
   std::unique_ptr<std::atomic<bool>[]> nfp_ready_;  // fast path past nfp_flags_ once computed
   std::vector<Nfp> nfp_cache_, canon_cache_;

@@ -51,10 +51,17 @@ std::string mm(double v) {
 
 }  // namespace
 
-void Nester::prepare(double width_mm, double height_mm) {
+void Nester::prepare(const std::vector<NestBin>& stock) {
   const std::size_t n = items_.size();
+  if (stock.empty()) throw Error(ExitCode::usage, "nesting: no stock given");
   // Grid scale: keep every coordinate well inside Clipper's fast 62-bit range (|v| < 1e9).
-  double extent = std::max(width_mm, height_mm);
+  double extent = 0;
+  for (const NestBin& b : stock) {
+    if (!(b.height_mm > 0) || !(strip_ || b.width_mm > 0) || !std::isfinite(b.width_mm) || !std::isfinite(b.height_mm))
+      throw Error(ExitCode::usage, "nesting: the sheet " + b.name + " (" + mm(b.width_mm) + " x " + mm(b.height_mm) +
+                                       " mm) has no area; give its width and height in mm");
+    extent = std::max({extent, b.width_mm, b.height_mm});
+  }
   double row = 0;
   centers_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -72,10 +79,20 @@ void Nester::prepare(double width_mm, double height_mm) {
   if (strip_) extent = std::max(extent, row + 2 * options_.margin_mm);
   scale_ = std::min(1e4, 2e8 / std::max(extent, 1.0));
   margin_ = cInt(std::llround(options_.margin_mm * scale_));
-  H_ = cInt(std::llround(height_mm * scale_));
+  H_ = cInt(std::llround(stock.front().height_mm * scale_));
   W_ = strip_ ? cInt(std::llround((row + 2 * options_.margin_mm) * scale_))
-              : cInt(std::llround(width_mm * scale_));
-  usable_area_ = double(W_ - 2 * margin_) * double(H_ - 2 * margin_);
+              : cInt(std::llround(stock.front().width_mm * scale_));
+  kinds_.clear();
+  for (const NestBin& b : stock) {
+    Kind k;
+    k.w = strip_ ? W_ : cInt(std::llround(b.width_mm * scale_));
+    k.h = cInt(std::llround(b.height_mm * scale_));
+    k.usable = {margin_, k.w - margin_, margin_, k.h - margin_};
+    k.usable_area = double(k.usable.x1 - k.usable.x0) * double(k.usable.y1 - k.usable.y0);
+    k.count = b.count;
+    k.name = b.name;
+    kinds_.push_back(std::move(k));
+  }
 
   // Part types: identical shapes with identical rotations share orients (and so NFPs).
   std::vector<int> type_of(n, -1);
@@ -169,24 +186,89 @@ void Nester::prepare(double width_mm, double height_mm) {
   }
 
   item_type_ = type_of;
-  // Every part must fit an empty sheet in some rotation.
+  // Every part must fit an empty sheet of some kind in some rotation.
+  auto fits_some = [&](int o) {
+    for (const Kind& k : kinds_)
+      if (fits(orients_[o], k.usable)) return true;
+    return false;
+  };
   for (std::size_t i = 0; i < n; ++i) {
     bool ok = false;
-    for (int o : item_orients_[i]) ok = ok || fits_empty(orients_[o]);
+    for (int o : item_orients_[i]) ok = ok || fits_some(o);
     if (ok) continue;
     const Orient& o = orients_[item_orients_[i][0]];
     const double w = double(o.box.maxx - o.box.minx) / scale_, h = double(o.box.maxy - o.box.miny) / scale_;
     std::string rots;
     for (int k : item_orients_[i]) rots += (rots.empty() ? "" : ", ") + mm(orients_[k].deg);
-    const std::string usable =
-        strip_ ? "a strip " + mm(height_mm - 2 * options_.margin_mm) + " mm high"
-               : mm(width_mm - 2 * options_.margin_mm) + " x " + mm(height_mm - 2 * options_.margin_mm) + " mm";
+    std::string usable;
+    for (const NestBin& b : stock)
+      usable += (usable.empty() ? "" : ", ") +
+                (strip_ ? "a strip " + mm(b.height_mm - 2 * options_.margin_mm) + " mm high (height " +
+                              mm(b.height_mm) + " mm)"
+                        : mm(b.width_mm - 2 * options_.margin_mm) + " x " + mm(b.height_mm - 2 * options_.margin_mm) +
+                              " mm (sheet " + (b.name.empty() ? "" : b.name + ", ") + mm(b.width_mm) + " x " +
+                              mm(b.height_mm) + " mm)");
     throw Error(ExitCode::layout_failed,
                 "nesting: part " + std::to_string(i) + " (" + mm(w) + " x " + mm(h) +
-                    " mm) does not fit the usable area of " + usable + " (sheet " +
-                    (strip_ ? "height " + mm(height_mm) : mm(width_mm) + " x " + mm(height_mm)) +
-                    " mm, margin " + mm(options_.margin_mm) + " mm) in any allowed rotation (" +
-                    rots + " deg): use larger sheets, a smaller margin, or scale the model down");
+                    " mm) does not fit the usable area of " + usable + " with a margin of " +
+                    mm(options_.margin_mm) + " mm in any allowed rotation (" + rots +
+                    " deg): use larger sheets, a smaller margin, or scale the model down");
+  }
+
+  // Keep-out regions of remnants: orients of their own, grown so that a part's nesting shape
+  // (grown by half the spacing) touching one keeps the margin from it.
+  if (!strip_) {
+    const double grow = std::max(0.0, options_.margin_mm - options_.spacing_mm / 2) * scale_ - double(kEps);
+    for (std::size_t b = 0; b < stock.size(); ++b) {
+      Kind& k = kinds_[b];
+      Paths inside;  // the true keep-out regions within the usable rectangle (for its area)
+      for (const PolygonWithHoles& region : stock[b].keep_out) {
+        if (region.outer.size() < 3) continue;
+        Paths paths;
+        Path outer = to_path(region.outer, {0, 0}, 0, scale_);
+        if (CL::Area(outer) < 0) std::reverse(outer.begin(), outer.end());
+        paths.push_back(outer);
+        for (const Ring& h : region.holes) {
+          Path hp = to_path(h, {0, 0}, 0, scale_);
+          if (hp.size() < 3) continue;
+          if (CL::Area(hp) > 0) std::reverse(hp.begin(), hp.end());
+          paths.push_back(hp);
+        }
+        inside.insert(inside.end(), paths.begin(), paths.end());
+        Orient o;
+        o.type = -1;
+        o.canon = int(orients_.size());
+        const Box rb = bounds(paths);
+        const double size = double(std::max(rb.maxx - rb.minx, rb.maxy - rb.miny));
+        double t = kSimplifyRel * size;
+        for (int attempt = 0;; ++attempt) {
+          o.pieces = convex_pieces(grow_and_simplify(paths, grow + t, t));
+          if (o.pieces.size() <= 4 * kMaxPieces || attempt == 6) break;
+          t *= 2;
+        }
+        if (o.pieces.empty()) continue;
+        o.box = rb;
+        k.keep_out.push_back({-1, int(orients_.size()), int(b), 0, 0});
+        orients_.push_back(std::move(o));
+      }
+      if (!inside.empty()) {
+        CL::Clipper c;
+        c.AddPaths(inside, CL::ptSubject, true);
+        const Rect& u = k.usable;
+        c.AddPath(Path{{u.x0, u.y0}, {u.x1, u.y0}, {u.x1, u.y1}, {u.x0, u.y1}}, CL::ptClip, true);
+        Paths cut;
+        c.Execute(CL::ctIntersection, cut, CL::pftNonZero, CL::pftNonZero);
+        double a = 0;
+        for (const Path& p : cut) a += CL::Area(p);
+        k.usable_area = std::max(0.0, k.usable_area - a);
+      }
+    }
+  }
+  // The bottom-left fill's sheets: every one available, in the stock's order.
+  seq_.clear();
+  for (std::size_t b = 0; b < kinds_.size(); ++b) {
+    const int c = kinds_[b].count < 0 ? int(std::max<std::size_t>(n, 1)) : kinds_[b].count;
+    for (int r = 0; r < c; ++r) seq_.push_back(int(b));
   }
 
   const std::size_t O = orients_.size();
@@ -200,12 +282,6 @@ void Nester::prepare(double width_mm, double height_mm) {
   // Canonical NFPs: (canonical orient A, canonical orient B, quarter turns of B relative to A).
   canon_flags_ = std::make_unique<std::once_flag[]>(O * O * 4);
   canon_cache_.resize(O * O * 4);
-}
-
-bool Nester::fits_empty(const Orient& o) const {
-  const bool fx = (W_ - 2 * margin_) - (o.box.maxx - o.box.minx) >= -1;
-  const bool fy = (H_ - 2 * margin_) - (o.box.maxy - o.box.miny) >= -1;
-  return fx && fy;
 }
 
 const Nfp& Nester::nfp(int fixed, int moving) {

@@ -6,6 +6,7 @@
 ///
 /// Coordinates: a sheet spans [0, width] x [0, height] mm, origin at its bottom-left corner, x to
 /// the right, y up. A strip spans [0, inf) x [0, height]; its length is the largest x used.
+#include <string>
 #include <vector>
 
 #include "crdbrd/layout/path.hpp"
@@ -16,6 +17,9 @@ namespace crdbrd::layout {
 struct NestItem {
   PolygonWithHoles shape;             ///< mm, in the item's own coordinates; holes may take other items
   std::vector<double> rotations_deg;  ///< allowed rotations, counter-clockwise; empty means {0}
+  /// Items of one group (an assembly step) are kept on few sheets when NestOptions::keep_groups
+  /// is set and that costs no sheet; -1: no group.
+  int group = -1;
 };
 
 struct NestOptions {
@@ -28,6 +32,9 @@ struct NestOptions {
   long max_evaluations = 1'000'000;
   unsigned seed = 1;
   int threads = 0;  ///< 0: all cores
+  /// Sheets: keep the items of a group (NestItem::group) on as few sheets as possible, as long as
+  /// that needs no more sheets (nor more stock area) than the best layout without it.
+  bool keep_groups = false;
 };
 
 /// Where item `item` went: the placed shape is `placement` applied to NestItem::shape.
@@ -35,6 +42,38 @@ struct NestPlacement {
   int item = 0;   ///< index into the items
   int sheet = 0;  ///< 0-based
   Placement2 placement;
+};
+
+/// One kind of stock the sheet nester may use: a W x H rectangle, or a remnant (a used sheet):
+/// its bounding rectangle with the regions no part may touch.
+struct NestBin {
+  double width_mm = 0, height_mm = 0;  ///< the rectangle [0, width] x [0, height]
+  /// Regions of the rectangle that are not there or already used (a remnant's cut-out parts and
+  /// the outside of its outline), mm in the bin's frame. Parts keep margin_mm from them, as from
+  /// the rectangle's edge.
+  std::vector<PolygonWithHoles> keep_out;
+  int count = 1;  ///< how many of it are available; kUnlimited: as many as needed
+  std::string name;  ///< for messages ("A4", "remnant.svg")
+  static constexpr int kUnlimited = -1;
+};
+
+/// The free rectangle left on a sheet after nesting (the offcut), sheet mm.
+struct Offcut {
+  int sheet = -1;  ///< 0-based index into the used sheets; -1: none
+  double x_mm = 0, y_mm = 0, width_mm = 0, height_mm = 0;
+  double area_mm2() const { return width_mm * height_mm; }
+};
+
+struct StockNestResult {
+  std::vector<NestPlacement> placements;  ///< every item, exactly once; sheet indexes `sheets`
+  std::vector<int> sheets;                ///< per used sheet: index into the stock list
+  double sheets_area_mm2 = 0;             ///< the used sheets' rectangles, summed
+  /// Lower bounds over all stock choices: no layout uses fewer sheets, nor sheets of less total
+  /// area (from the parts' area and the parts too large to share a sheet).
+  int lower_bound_sheets = 0;
+  double lower_bound_area_mm2 = 0;
+  Offcut offcut;  ///< the last sheet's free rectangle after compaction (largest of its two sides)
+  long evaluations = 0;
 };
 
 struct SheetNestResult {
@@ -54,6 +93,13 @@ struct StripNestResult {
 /// sheet in any allowed rotation.
 SheetNestResult nest_sheets(const std::vector<NestItem>& items, double sheet_width_mm,
                             double sheet_height_mm, const NestOptions& options);
+
+/// Nests every item onto stock: chooses the sheets (within the counts given) that minimise the
+/// total sheet area consumed, then packs the last sheet toward one corner to leave one large
+/// offcut. Throws Error(layout_failed) naming the item when one fits no stock in any allowed
+/// rotation, and when the stock given cannot hold all the items.
+StockNestResult nest_stock(const std::vector<NestItem>& items, const std::vector<NestBin>& stock,
+                           const NestOptions& options);
 
 /// Strip packing: minimises the length of a strip of the given height.
 StripNestResult nest_strip(const std::vector<NestItem>& items, double strip_height_mm,
