@@ -9,6 +9,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(POLYCLIPPING REQUIRED IMPORTED_TARGET polyclipping)  # libpolyclipping-dev (Clipper 6.4)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)               # libcairo2-dev (PDF, PNG)
 pkg_check_modules(DXFLIB REQUIRED IMPORTED_TARGET dxflib)             # libdxflib-dev
+pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)        # libxml2-dev (remnant SVGs)
 pkg_check_modules(SERIALPORT REQUIRED IMPORTED_TARGET libserialport)  # libserialport-dev (port listing)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)         # libusb-1.0-0-dev (USB cutters)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)           # libsqlite3-dev (the station's job store)

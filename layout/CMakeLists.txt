@@ -14,4 +14,5 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/font_data.cpp.in
 crdbrd_library(layout ${LAYOUT_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/font_data.cpp)
 target_link_libraries(crdbrd_layout
   PUBLIC crdbrd::planner
-  PRIVATE nlohmann_json::nlohmann_json PkgConfig::POLYCLIPPING PkgConfig::CAIRO PkgConfig::DXFLIB)
+  PRIVATE nlohmann_json::nlohmann_json PkgConfig::POLYCLIPPING PkgConfig::CAIRO PkgConfig::DXFLIB
+          PkgConfig::LIBXML2)

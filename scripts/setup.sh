@@ -16,6 +16,7 @@ PACKAGES=(
   libpolyclipping-dev                  # Clipper 6.4: exact integer 2D booleans and offsets
   libcairo2-dev                        # layout: PDF previews, PNG thumbnails
   libdxflib-dev                        # layout: DXF cut files
+  libxml2-dev                          # layout: reading remnant SVGs
   hershey-fonts-data                   # single-stroke label font (compiled in)
   libgtest-dev libgmock-dev            # tests
   librsvg2-bin python3-ezdxf poppler-utils  # tests read the SVG, DXF and PDF back with real readers
