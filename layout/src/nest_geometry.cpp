@@ -342,24 +342,77 @@ Path convex_hull(std::vector<IntPoint> pts) {
   return h;
 }
 
+namespace {
+
+// The Minkowski sum of two strictly convex counter-clockwise polygons: their edges merged by
+// angle, from the sum of their lowest (then leftmost) vertices; linear time, exact on the grid.
+Path convex_sum(const Path& a, const Path& b) {
+  auto lowest = [](const Path& p) {
+    std::size_t k = 0;
+    for (std::size_t i = 1; i < p.size(); ++i)
+      if (p[i].Y < p[k].Y || (p[i].Y == p[k].Y && p[i].X < p[k].X)) k = i;
+    return k;
+  };
+  const std::size_t n = a.size(), m = b.size(), i0 = lowest(a), j0 = lowest(b);
+  Path out;
+  out.reserve(n + m);
+  std::size_t i = 0, j = 0;
+  while (i < n || j < m) {
+    const IntPoint& p = a[(i0 + i) % n];
+    const IntPoint& q = b[(j0 + j) % m];
+    out.push_back({p.X + q.X, p.Y + q.Y});
+    if (i == n) { ++j; continue; }
+    if (j == m) { ++i; continue; }
+    const IntPoint& p1 = a[(i0 + i + 1) % n];
+    const IntPoint& q1 = b[(j0 + j + 1) % m];
+    // Edge vectors < 2^31: the exact cross product fits an int64, its sign is what matters.
+    const std::int64_t cr = std::int64_t(p1.X - p.X) * std::int64_t(q1.Y - q.Y) -
+                            std::int64_t(p1.Y - p.Y) * std::int64_t(q1.X - q.X);
+    if (cr > 0) ++i;
+    else if (cr < 0) ++j;
+    else ++i, ++j;
+  }
+  return out;
+}
+
+}  // namespace
+
 Paths no_fit_polygon(const std::vector<Path>& fixed_pieces, const std::vector<Path>& moving_pieces) {
   Paths sums;
   sums.reserve(fixed_pieces.size() * moving_pieces.size());
-  std::vector<IntPoint> pts;
+  // Strictly convex, counter-clockwise (the hull drops collinear and repeated points); the moving
+  // pieces reflected through the origin.
+  std::vector<Path> fixed, moving;
   for (const Path& a : fixed_pieces) {
-    for (const Path& b : moving_pieces) {
-      pts.clear();
-      for (const IntPoint& p : a)
-        for (const IntPoint& q : b) pts.push_back({p.X - q.X, p.Y - q.Y});
-      Path h = convex_hull(pts);
-      if (h.size() >= 3) sums.push_back(std::move(h));
-    }
+    Path h = convex_hull(std::vector<IntPoint>(a.begin(), a.end()));
+    if (h.size() >= 3) fixed.push_back(std::move(h));
   }
-  Paths out;
-  CL::Clipper clip;
-  clip.AddPaths(sums, CL::ptSubject, true);
-  clip.Execute(CL::ctUnion, out, CL::pftNonZero, CL::pftNonZero);
-  return out;
+  for (const Path& b : moving_pieces) {
+    std::vector<IntPoint> neg;
+    neg.reserve(b.size());
+    for (const IntPoint& q : b) neg.push_back({-q.X, -q.Y});
+    Path h = convex_hull(std::move(neg));
+    if (h.size() >= 3) moving.push_back(std::move(h));
+  }
+  for (const Path& a : fixed)
+    for (const Path& b : moving) sums.push_back(convex_sum(a, b));
+  // Balanced union: the sums overlap heavily, and one union of them all makes Clipper find every
+  // crossing of every pair of hulls; unions of halves only meet the halves' outlines.
+  auto unite = [](auto&& self, const Paths& all, std::size_t from, std::size_t to) -> Paths {
+    Paths out;
+    CL::Clipper clip;
+    if (to - from <= 4) {
+      for (std::size_t k = from; k < to; ++k) clip.AddPath(all[k], CL::ptSubject, true);
+    } else {
+      const std::size_t mid = from + (to - from) / 2;
+      clip.AddPaths(self(self, all, from, mid), CL::ptSubject, true);
+      clip.AddPaths(self(self, all, mid, to), CL::ptClip, true);
+    }
+    clip.Execute(CL::ctUnion, out, CL::pftNonZero, CL::pftNonZero);
+    return out;
+  };
+  if (sums.empty()) return {};
+  return unite(unite, sums, 0, sums.size());
 }
 
 }  // namespace crdbrd::layout::nestgeo

@@ -163,6 +163,16 @@ struct Nfp {
   Box box;
   std::vector<Box> ring_box;          // per path
   std::vector<signed char> ring_sign;  // per path: +1 outer (counter-clockwise), -1 hole
+  // The edges by horizontal slab, for penetration(): slab k spans y in [sy0 + k sh, sy0 + (k+1) sh)
+  // and lists (in slab_edges[slab_start[k] .. slab_start[k + 1])) every edge whose y range meets it.
+  struct Edge {
+    IntPoint a, c;
+    int ring;
+  };
+  std::vector<Edge> edges;
+  std::vector<std::uint32_t> slab_start, slab_edges;
+  cInt sy0 = 0, sh = 1;
+  int slabs = 0;
 };
 
 struct Placed {
@@ -244,6 +254,11 @@ class Nester {
   int item_type(int item) const { return item_type_[std::size_t(item)]; }
   cInt margin() const { return margin_; }
   const NestOptions& options() const { return options_; }
+  // The budget of the next run() (the options' by default).
+  void set_budget(double time_limit_s, long max_evaluations) {
+    options_.time_limit_s = time_limit_s;
+    options_.max_evaluations = max_evaluations;
+  }
   // Sheets: the kinds of the sheets the bottom-left fill opens, in order; a part that fits none
   // of them is left unplaced (sheet -1) when allow_unplaced, else the decode fails.
   void set_sequence(std::vector<int> kinds, bool allow_unplaced) {

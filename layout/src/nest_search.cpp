@@ -145,6 +145,7 @@ Layout Nester::run(long& evaluations) {
   int bi = 0;
   for (int c = 1; c < ns; ++c)
     if (first[c].valid && first[c].score < first[bi].score) bi = c;
+  if (!first[bi].valid) return first[bi];  // sheets: the stock cannot hold the parts
   Layout current = first[bi];
   Layout best = current;
 

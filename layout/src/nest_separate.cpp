@@ -4,6 +4,7 @@
 #include "nest_separate.hpp"
 
 #include <algorithm>
+#include <array>
 #include <limits>
 #include <numeric>
 
@@ -16,39 +17,38 @@ namespace crdbrd::layout::nest_detail {
 double Nester::penetration(int fixed, int moving, cInt tx, cInt ty) {
   const Nfp& n = nfp(fixed, moving);
   if (tx <= n.box.minx || tx >= n.box.maxx || ty <= n.box.miny || ty >= n.box.maxy) return 0;
-  // Winding number of t (crossings of the ray to its right; rings whose box misses t cannot
-  // contain it).
-  int winding = 0;
-  for (std::size_t r = 0; r < n.paths.size(); ++r) {
-    const Box& b = n.ring_box[r];
+  // Winding number of t: crossings of the ray to its right, per ring (rings whose box misses t
+  // cannot contain it); only the edges of t's slab can cross it.
+  const int k0 = int(std::clamp<cInt>((ty - n.sy0) / n.sh, 0, n.slabs - 1));
+  constexpr std::size_t kRings = 64;
+  std::array<signed char, kRings> parity{};
+  std::vector<signed char> many;
+  signed char* inside = parity.data();
+  if (n.paths.size() > kRings) many.assign(n.paths.size(), 0), inside = many.data();
+  for (std::uint32_t q = n.slab_start[std::size_t(k0)]; q < n.slab_start[std::size_t(k0) + 1]; ++q) {
+    const Nfp::Edge& e = n.edges[n.slab_edges[q]];
+    const IntPoint& a = e.a;
+    const IntPoint& c = e.c;
+    if ((a.Y > ty) == (c.Y > ty)) continue;
+    if (a.X < tx && c.X < tx) continue;  // wholly left of t
+    const Box& b = n.ring_box[std::size_t(e.ring)];
     if (!(tx > b.minx && tx < b.maxx && ty > b.miny && ty < b.maxy)) continue;
-    const Path& P = n.paths[r];
-    const std::size_t m = P.size();
-    bool inside = false;
-    for (std::size_t k = 0, l = m - 1; k < m; l = k++) {
-      const IntPoint& a = P[l];
-      const IntPoint& c = P[k];
-      if ((a.Y > ty) == (c.Y > ty)) continue;
-      if (a.X < tx && c.X < tx) continue;  // wholly left of t
-      const std::int64_t ex = c.X - a.X, ey = c.Y - a.Y;
-      const std::int64_t cr = ex * (ty - a.Y) - ey * (tx - a.X);  // |coordinates| < 2^30: no overflow
-      if (ey > 0 ? cr > 0 : cr < 0) inside = !inside;
-    }
-    if (inside) winding += n.ring_sign[r];
+    const std::int64_t ex = c.X - a.X, ey = c.Y - a.Y;
+    const std::int64_t cr = ex * (ty - a.Y) - ey * (tx - a.X);  // |coordinates| < 2^30: no overflow
+    if (ey > 0 ? cr > 0 : cr < 0) inside[e.ring] ^= 1;
   }
+  int winding = 0;
+  for (std::size_t r = 0; r < n.paths.size(); ++r)
+    if (inside[r]) winding += n.ring_sign[r];
   if (winding <= 0) return 0;
-  // Inside: the distance to the boundary (0 on it).
+  // Inside: the distance to the boundary (0 on it), slab by slab outward from t's own until the
+  // slabs left are farther away than the nearest edge found.
   double best2 = std::numeric_limits<double>::max();
-  for (std::size_t r = 0; r < n.paths.size(); ++r) {
-    const Box& b = n.ring_box[r];
-    const double bx = double(std::max<cInt>({b.minx - tx, 0, tx - b.maxx}));
-    const double by = double(std::max<cInt>({b.miny - ty, 0, ty - b.maxy}));
-    if (bx * bx + by * by >= best2) continue;
-    const Path& P = n.paths[r];
-    const std::size_t m = P.size();
-    for (std::size_t k = 0, l = m - 1; k < m; l = k++) {
-      const IntPoint& a = P[l];
-      const IntPoint& c = P[k];
+  auto scan = [&](int k) {
+    for (std::uint32_t q = n.slab_start[std::size_t(k)]; q < n.slab_start[std::size_t(k) + 1]; ++q) {
+      const Nfp::Edge& e = n.edges[n.slab_edges[q]];
+      const IntPoint& a = e.a;
+      const IntPoint& c = e.c;
       const std::int64_t ex = c.X - a.X, ey = c.Y - a.Y;
       const std::int64_t px = tx - a.X, py = ty - a.Y;
       const double dot = double(ex) * double(px) + double(ey) * double(py);
@@ -64,6 +64,18 @@ double Nester::penetration(int fixed, int moving, cInt tx, cInt ty) {
       }
       best2 = std::min(best2, d2);
     }
+  };
+  scan(k0);
+  for (int d = 1;; ++d) {
+    const int lo = k0 - d, hi = k0 + d;
+    // The vertical gap from t to the nearest point of slab lo / hi.
+    const double glo = lo >= 0 ? double(ty - (n.sy0 + cInt(lo + 1) * n.sh)) : -1;
+    const double ghi = hi < n.slabs ? double(n.sy0 + cInt(hi) * n.sh - ty) : -1;
+    const bool scan_lo = lo >= 0 && (glo <= 0 || glo * glo < best2);
+    const bool scan_hi = hi < n.slabs && (ghi <= 0 || ghi * ghi < best2);
+    if (!scan_lo && !scan_hi) break;
+    if (scan_lo) scan(lo);
+    if (scan_hi) scan(hi);
   }
   // Within kEps of the boundary counts as touching, like the clamped positions of the decoder
   // (degenerate fits, see the top); this also covers t on the boundary.

@@ -2,6 +2,8 @@
 /// The nester's part shapes: each part in each rotation grown by half the spacing, simplified on
 /// the safe side and cut into convex pieces; no-fit polygons between them, cached.
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <sstream>
 #include <string>
 
@@ -276,6 +278,11 @@ void Nester::prepare(const std::vector<NestBin>& stock) {
     Paths all(o.pieces.begin(), o.pieces.end());
     o.nbox = bounds(all);
   }
+  if (std::getenv("CRDBRD_NEST_DEBUG")) {
+    std::size_t pieces = 0, canon = 0;
+    for (const Orient& o : orients_) pieces += o.pieces.size(), canon += o.canon == int(&o - orients_.data());
+    std::fprintf(stderr, "nester: %zu orients (%zu canonical), %.1f convex pieces each\n", O, canon, double(pieces) / double(O));
+  }
   nfp_flags_ = std::make_unique<std::once_flag[]>(O * O);
   nfp_ready_ = std::make_unique<std::atomic<bool>[]>(O * O);
   nfp_cache_.resize(O * O);
@@ -310,6 +317,23 @@ const Nfp& Nester::nfp(int fixed, int moving) {
       n.ring_box.push_back(bounds(p));
       n.ring_sign.push_back(CL::Area(p) >= 0 ? 1 : -1);
     }
+    for (std::size_t r = 0; r < n.paths.size(); ++r) {
+      const Path& P = n.paths[r];
+      for (std::size_t q = 0, l = P.size() - 1; q < P.size(); l = q++) n.edges.push_back({P[l], P[q], int(r)});
+    }
+    n.slabs = int(std::clamp<std::size_t>(n.edges.size() / 8, 1, 128));
+    n.sy0 = n.box.miny;
+    n.sh = std::max<cInt>(1, (n.box.maxy - n.box.miny + n.slabs) / n.slabs);
+    auto slab = [&](cInt y) { return int(std::clamp<cInt>((y - n.sy0) / n.sh, 0, n.slabs - 1)); };
+    n.slab_start.assign(std::size_t(n.slabs) + 1, 0);
+    for (const Nfp::Edge& e : n.edges)
+      for (int j = slab(std::min(e.a.Y, e.c.Y)); j <= slab(std::max(e.a.Y, e.c.Y)); ++j) ++n.slab_start[std::size_t(j) + 1];
+    for (int j = 0; j < n.slabs; ++j) n.slab_start[std::size_t(j) + 1] += n.slab_start[std::size_t(j)];
+    n.slab_edges.resize(n.slab_start.back());
+    std::vector<std::uint32_t> fill(n.slab_start.begin(), n.slab_start.end() - 1);
+    for (std::size_t e = 0; e < n.edges.size(); ++e)
+      for (int j = slab(std::min(n.edges[e].a.Y, n.edges[e].c.Y)); j <= slab(std::max(n.edges[e].a.Y, n.edges[e].c.Y)); ++j)
+        n.slab_edges[fill[std::size_t(j)]++] = std::uint32_t(e);
     nfp_ready_[k].store(true, std::memory_order_release);
   });
   return nfp_cache_[k];

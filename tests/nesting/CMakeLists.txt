@@ -20,6 +20,8 @@ if(EXISTS ${CMAKE_SOURCE_DIR}/layout/src/nest.cpp)
   target_include_directories(nesting_test_nester PRIVATE ${CMAKE_SOURCE_DIR}/tests/planner)
   target_compile_definitions(nesting_test_nester PRIVATE
     CRDBRD_ESICUP_DIR="${CMAKE_SOURCE_DIR}/tests/data/esicup")
+  crdbrd_test(nesting_test_stock_nester SOURCES test_stock_nester.cpp
+              LIBS crdbrd::nesting_check crdbrd::layout crdbrd::planner)
 else()
   message(STATUS "layout/src/nest.cpp not there yet: nesting_test_nester not built")
 endif()

@@ -79,15 +79,57 @@ double perimeter(const PolygonWithHoles& shape) {
   return sum;
 }
 
-struct Part {
-  int placement = 0;  ///< index into the placements
-  int item = 0;
-  int sheet = 0;
+/// A polygon prepared for the tests: Boost polygon, its rings as closed lines, box and perimeter.
+struct Shape {
   BPoly poly;
   std::vector<BLine> rings;  ///< outer ring then holes, as closed linestrings
   BBox box;
   double perimeter = 0;
 };
+
+Shape make_shape(const PolygonWithHoles& p) {
+  Shape s;
+  s.poly = to_boost(p);
+  s.rings.push_back(closed_line(p.outer));
+  for (const Ring& h : p.holes) s.rings.push_back(closed_line(h));
+  s.box = bg::return_envelope<BBox>(s.poly);
+  s.perimeter = perimeter(p);
+  return s;
+}
+
+struct Part : Shape {
+  int placement = 0;  ///< index into the placements
+  int item = 0;
+  int sheet = 0;
+};
+
+/// A keep-out region of one sheet (CheckSpec::sheets): Shape's rings, box and perimeter, and its
+/// outer ring and holes as separate polygons (the region = outer minus the holes).
+struct KeepOut : Shape {
+  int sheet = 0;
+  int index = 0;  ///< into that sheet's keep_out
+  BPoly outer;
+  std::vector<BPoly> holes;
+};
+
+double overlap_area(const BPoly& a, const BPoly& b) {
+  BMulti common;
+  bg::intersection(a, b, common);
+  return bg::area(common);
+}
+
+bool boxes_within(const BBox& a, const BBox& b, double reach) {
+  return !(b.min_corner().x() > a.max_corner().x() + reach || a.min_corner().x() > b.max_corner().x() + reach ||
+           b.min_corner().y() > a.max_corner().y() + reach || a.min_corner().y() > b.max_corner().y() + reach);
+}
+
+/// The smallest distance between the boundaries of two shapes (outer rings and holes).
+double boundary_distance(const Shape& a, const Shape& b) {
+  double d = std::numeric_limits<double>::infinity();
+  for (const BLine& ra : a.rings)
+    for (const BLine& rb : b.rings) d = std::min(d, static_cast<double>(bg::distance(ra, rb)));
+  return d;
+}
 
 std::string part_name(const Part& p) {
   return "item " + std::to_string(p.item) + " (placement " + std::to_string(p.placement) + ", sheet " +
@@ -115,8 +157,10 @@ CheckReport check_nesting(const std::vector<PolygonWithHoles>& shapes,
   CheckReport report;
   auto& v = report.violations;
   const double tol = spec.tolerance_mm;
-  const bool strip = spec.sheet_width_mm <= 0;
+  const bool per_sheet = !spec.sheets.empty();
+  const bool strip = !per_sheet && spec.sheet_width_mm <= 0;
   const int n = static_cast<int>(shapes.size());
+  const int sheet_count = static_cast<int>(spec.sheets.size());
 
   // The input shapes themselves: a nester cannot be judged on an invalid polygon.
   std::vector<bool> shape_ok(shapes.size(), true);
@@ -139,8 +183,9 @@ CheckReport check_nesting(const std::vector<PolygonWithHoles>& shapes,
       continue;
     }
     if (++count[pl.item] == 2) v.push_back("item " + std::to_string(pl.item) + " is placed more than once");
-    if (pl.sheet < 0 || (strip && pl.sheet != 0)) {
-      v.push_back("item " + std::to_string(pl.item) + ": invalid sheet index " + std::to_string(pl.sheet));
+    if (pl.sheet < 0 || (strip && pl.sheet != 0) || (per_sheet && pl.sheet >= sheet_count)) {
+      v.push_back("item " + std::to_string(pl.item) + ": invalid sheet index " + std::to_string(pl.sheet) +
+                  (per_sheet ? " (" + std::to_string(sheet_count) + " sheet(s) given)" : std::string()));
       continue;
     }
     if (!std::isfinite(pl.rotation_deg) || !std::isfinite(pl.translation_mm.x) ||
@@ -149,15 +194,10 @@ CheckReport check_nesting(const std::vector<PolygonWithHoles>& shapes,
       continue;
     }
     Part part;
+    static_cast<Shape&>(part) = make_shape(transformed(shapes[pl.item], pl.rotation_deg, pl.translation_mm));
     part.placement = k;
     part.item = pl.item;
     part.sheet = pl.sheet;
-    const PolygonWithHoles moved = transformed(shapes[pl.item], pl.rotation_deg, pl.translation_mm);
-    part.poly = to_boost(moved);
-    part.rings.push_back(closed_line(moved.outer));
-    for (const Ring& h : moved.holes) part.rings.push_back(closed_line(h));
-    part.box = bg::return_envelope<BBox>(part.poly);
-    part.perimeter = perimeter(moved);
     report.sheets_used = std::max(report.sheets_used, pl.sheet + 1);
     report.max_x_mm = parts.empty() ? part.box.max_corner().x()
                                     : std::max(report.max_x_mm, part.box.max_corner().x());
@@ -170,17 +210,87 @@ CheckReport check_nesting(const std::vector<PolygonWithHoles>& shapes,
   // Inside the sheet, margin from the edges. The sheet is convex, so the vertices of the outer
   // ring decide.
   const double m = spec.margin_mm;
-  const double x_max = strip ? (spec.strip_length_mm >= 0 ? spec.strip_length_mm - m
-                                                          : std::numeric_limits<double>::infinity())
-                             : spec.sheet_width_mm - m;
-  const double y_max = spec.sheet_height_mm - m;
+  const double strip_x_max = strip ? (spec.strip_length_mm >= 0 ? spec.strip_length_mm - m
+                                                                : std::numeric_limits<double>::infinity())
+                                   : spec.sheet_width_mm - m;
   for (const Part& p : parts) {
+    const double x_max = per_sheet ? spec.sheets[std::size_t(p.sheet)].width_mm - m : strip_x_max;
+    const double y_max = (per_sheet ? spec.sheets[std::size_t(p.sheet)].height_mm : spec.sheet_height_mm) - m;
     const BBox& b = p.box;
     const double out = std::max({m - b.min_corner().x(), m - b.min_corner().y(), b.max_corner().x() - x_max,
                                  b.max_corner().y() - y_max});
     if (out > tol)
       v.push_back(part_name(p) + " is outside the " + (strip ? "strip" : "sheet") + " (margin " +
                   fmt("%g", m) + " mm) by " + fmt("%.4g", out) + " mm");
+  }
+
+  // Keep-out regions (remnants): no part over one, margin from its boundary as from an edge.
+  std::vector<std::vector<KeepOut>> keep_out(spec.sheets.size());
+  for (int k = 0; k < sheet_count; ++k)
+    for (int j = 0; j < static_cast<int>(spec.sheets[std::size_t(k)].keep_out.size()); ++j) {
+      const PolygonWithHoles& region = spec.sheets[std::size_t(k)].keep_out[std::size_t(j)];
+      const std::string name = "keep-out region " + std::to_string(j) + " of sheet " + std::to_string(k);
+      // The region is its outer ring minus its holes, each ring a simple polygon, the holes
+      // inside the outer ring and apart from each other. A hole may touch the outer ring along an
+      // edge (the outside of a remnant's outline that reaches the rectangle's edge), which
+      // Boost.Geometry's polygon would not accept: the rings are tested one by one instead.
+      KeepOut ko;
+      static_cast<Shape&>(ko) = make_shape(region);
+      ko.sheet = k;
+      ko.index = j;
+      std::string why;
+      for (std::size_t r = 0; r <= region.holes.size() && why.empty(); ++r) {
+        const Ring& ring = r == 0 ? region.outer : region.holes[r - 1];
+        BPoly poly = to_boost({ring, {}});
+        std::string ring_why;
+        if (ring.size() < 3) why = "a ring of fewer than 3 vertices";
+        else if (!bg::is_valid(poly, ring_why))
+          why = (r == 0 ? "outer ring: " : "hole " + std::to_string(r - 1) + ": ") + ring_why;
+        if (r == 0) ko.outer = std::move(poly);
+        else ko.holes.push_back(std::move(poly));
+      }
+      const double slack = spec.area_tolerance_mm2 + tol * ko.perimeter;
+      try {
+        for (std::size_t a = 0; a < ko.holes.size() && why.empty(); ++a) {
+          if (bg::area(ko.holes[a]) - overlap_area(ko.holes[a], ko.outer) > slack)
+            why = "hole " + std::to_string(a) + " is not inside the outer ring";
+          for (std::size_t b = a + 1; b < ko.holes.size() && why.empty(); ++b)
+            if (overlap_area(ko.holes[a], ko.holes[b]) > slack)
+              why = "holes " + std::to_string(a) + " and " + std::to_string(b) + " overlap";
+        }
+      } catch (const std::exception& e) {
+        why = e.what();
+      }
+      if (!why.empty()) {
+        v.push_back(name + " is not a valid polygon (" + why + ")");
+        continue;
+      }
+      keep_out[std::size_t(k)].push_back(std::move(ko));
+    }
+  for (const Part& p : parts) {
+    if (!per_sheet) break;
+    for (const KeepOut& ko : keep_out[std::size_t(p.sheet)]) {
+      if (!boxes_within(p.box, ko.box, std::max(0.0, m))) continue;
+      ++report.keep_out_checked;
+      const std::string names =
+          part_name(p) + " and keep-out region " + std::to_string(ko.index) + " of sheet " + std::to_string(ko.sheet);
+      double overlap = 0;
+      try {
+        overlap = overlap_area(p.poly, ko.outer);
+        for (const BPoly& h : ko.holes) overlap -= overlap_area(p.poly, h);
+      } catch (const std::exception& e) {
+        v.push_back(names + ": overlap could not be computed (" + e.what() + ")");
+        continue;
+      }
+      if (overlap > spec.area_tolerance_mm2 + tol * std::min(p.perimeter, ko.perimeter)) {
+        v.push_back(names + " overlap by " + fmt("%.6g", overlap) + " mm2");
+        continue;
+      }
+      if (m <= tol) continue;
+      const double d = boundary_distance(p, ko);
+      if (d < m - tol)
+        v.push_back(names + " are " + fmt("%.4g", d) + " mm apart, less than the margin " + fmt("%g", m) + " mm");
+    }
   }
 
   // Pairs on the same sheet: overlap and spacing. Bounding boxes grown by the spacing filter.
@@ -197,16 +307,12 @@ CheckReport check_nesting(const std::vector<PolygonWithHoles>& shapes,
       const Part& b = parts[order[ib]];
       if (b.sheet != a.sheet) break;
       if (b.box.min_corner().x() > a.box.max_corner().x() + reach) break;  // sorted by min x
-      if (b.box.min_corner().y() > a.box.max_corner().y() + reach ||
-          a.box.min_corner().y() > b.box.max_corner().y() + reach)
-        continue;
+      if (!boxes_within(a.box, b.box, reach)) continue;
       ++report.pairs_checked;
       const std::string names = part_name(a) + " and " + part_name(b);
       double overlap = 0;
       try {
-        BMulti common;
-        bg::intersection(a.poly, b.poly, common);
-        overlap = bg::area(common);
+        overlap = overlap_area(a.poly, b.poly);
       } catch (const std::exception& e) {
         v.push_back(names + ": overlap could not be computed (" + e.what() + ")");
         continue;
@@ -219,9 +325,7 @@ CheckReport check_nesting(const std::vector<PolygonWithHoles>& shapes,
       if (spec.spacing_mm <= tol) continue;
       // Interiors are disjoint here, so the distance between the two parts is the distance
       // between their boundaries: outer rings, and a hole's ring when one sits in the other's hole.
-      double d = std::numeric_limits<double>::infinity();
-      for (const BLine& ra : a.rings)
-        for (const BLine& rb : b.rings) d = std::min(d, static_cast<double>(bg::distance(ra, rb)));
+      const double d = boundary_distance(a, b);
       if (d < spec.spacing_mm - tol)
         v.push_back(names + " are " + fmt("%.4g", d) + " mm apart, less than the spacing " +
                     fmt("%g", spec.spacing_mm) + " mm");

@@ -179,5 +179,124 @@ TEST(NestingCheck, InvalidInputShapeIsReported) {
   EXPECT_TRUE(mentions(r, "not a valid polygon")) << describe(r);
 }
 
+// Mixed stock and remnants (CheckSpec::sheets).
+
+/// A remnant 200 x 100 whose left half [0, 100] x [0, 100] is used (one keep-out region).
+CheckSpec remnant(double margin = 5, double spacing = 0) {
+  CheckSpec s;
+  s.margin_mm = margin;
+  s.spacing_mm = spacing;
+  s.sheets.push_back({200, 100, {square(100)}});
+  return s;
+}
+
+TEST(NestingCheck, PartInARemnantsFreeAreaPasses) {
+  const std::vector<PolygonWithHoles> shapes = {square(20), square(20)};
+  // 10 mm and exactly 5 mm (the margin) from the used half.
+  const std::vector<CheckPlacement> pl = {{0, 0, 0, {110, 10}}, {1, 0, 0, {105, 50}}};
+  const CheckReport r = check_nesting(shapes, pl, remnant());
+  EXPECT_TRUE(r.ok()) << describe(r);
+  EXPECT_EQ(r.keep_out_checked, 1);  // the first is farther than the margin: boxes decide
+  EXPECT_EQ(r.sheets_used, 1);
+}
+
+TEST(NestingCheck, PartOverAKeepOutRegionFails) {
+  const std::vector<PolygonWithHoles> shapes = {square(20)};
+  // [95, 115] x [10, 30]: 5 x 20 mm over the used half.
+  const CheckReport r = check_nesting(shapes, {{0, 0, 0, {95, 10}}}, remnant());
+  EXPECT_TRUE(mentions(r, "keep-out region 0 of sheet 0 overlap by 100 mm2")) << describe(r);
+  // Wholly inside the used half: the sheet's margin holds, the keep-out region does not.
+  const CheckReport inside = check_nesting(shapes, {{0, 0, 0, {40, 40}}}, remnant());
+  EXPECT_TRUE(mentions(inside, "overlap by 400 mm2")) << describe(inside);
+  EXPECT_FALSE(mentions(inside, "outside the sheet")) << describe(inside);
+}
+
+TEST(NestingCheck, PartCloserThanTheMarginToAKeepOutRegionFails) {
+  const std::vector<PolygonWithHoles> shapes = {square(20)};
+  const CheckReport r = check_nesting(shapes, {{0, 0, 0, {103, 10}}}, remnant(5));
+  EXPECT_TRUE(mentions(r, "3 mm apart, less than the margin 5 mm")) << describe(r);
+  // Diagonal to the region's corner (100, 100): (103, 103) is sqrt(18) = 4.24 mm from it.
+  CheckSpec tall = remnant(5);
+  tall.sheets[0].height_mm = 200;
+  const CheckReport diag = check_nesting(shapes, {{0, 0, 0, {103, 103}}}, tall);
+  EXPECT_TRUE(mentions(diag, "4.243 mm apart")) << describe(diag);
+  // With no margin, touching the region is fine.
+  const CheckReport touching = check_nesting(shapes, {{0, 0, 0, {100, 10}}}, remnant(0));
+  EXPECT_TRUE(touching.ok()) << describe(touching);
+}
+
+TEST(NestingCheck, PartInsideARemnantsOutlineIsMeasuredAgainstIt) {
+  // A triangular remnant (0,0)-(100,0)-(0,100): the keep-out region is its bounding square with
+  // the outline as a hole, which touches the square along two sides. A 20 mm square at (10, 10)
+  // is 10 mm from the bottom and left sides and (100 - 60) / sqrt(2) = 28.3 mm from the diagonal.
+  Ring outline = {{0, 0}, {100, 0}, {0, 100}};
+  std::reverse(outline.begin(), outline.end());
+  CheckSpec spec;
+  spec.margin_mm = 5;
+  spec.sheets.push_back({100, 100, {{rect(0, 0, 100, 100), {outline}}}});
+  const std::vector<PolygonWithHoles> shapes = {square(20)};
+  const CheckReport ok = check_nesting(shapes, {{0, 0, 0, {10, 10}}}, spec);
+  EXPECT_TRUE(ok.ok()) << describe(ok);
+  // At (35, 35) its corner (55, 55) is beyond the diagonal x + y = 100.
+  const CheckReport over = check_nesting(shapes, {{0, 0, 0, {35, 35}}}, spec);
+  EXPECT_TRUE(mentions(over, "keep-out region 0 of sheet 0 overlap by")) << describe(over);
+  // At (30, 30) the corner (50, 50) is on the diagonal: no overlap, 0 mm, less than the margin.
+  const CheckReport close = check_nesting(shapes, {{0, 0, 0, {30, 30}}}, spec);
+  EXPECT_TRUE(mentions(close, "0 mm apart, less than the margin 5 mm")) << describe(close);
+  // (100 - 2 * 20 - 2 * x) / sqrt(2) >= 5 for x <= 26.46: (26, 26) keeps 5.66 mm.
+  EXPECT_TRUE(check_nesting(shapes, {{0, 0, 0, {26, 26}}}, spec).ok());
+}
+
+TEST(NestingCheck, KeepOutRegionsBelongToTheirSheet) {
+  CheckSpec spec = remnant();
+  spec.sheets.push_back({200, 100, {}});  // a whole sheet
+  const std::vector<PolygonWithHoles> shapes = {square(20)};
+  EXPECT_TRUE(check_nesting(shapes, {{0, 1, 0, {40, 40}}}, spec).ok());
+  EXPECT_FALSE(check_nesting(shapes, {{0, 0, 0, {40, 40}}}, spec).ok());
+}
+
+TEST(NestingCheck, SheetIndexBeyondTheSheetsGivenFails) {
+  CheckSpec spec;
+  spec.sheets = {{100, 100, {}}, {100, 100, {}}};
+  const std::vector<PolygonWithHoles> shapes = {square(10), square(10)};
+  const std::vector<CheckPlacement> pl = {{0, 1, 0, {10, 10}}, {1, 2, 0, {10, 10}}};
+  const CheckReport r = check_nesting(shapes, pl, spec);
+  EXPECT_TRUE(mentions(r, "item 1: invalid sheet index 2 (2 sheet(s) given)")) << describe(r);
+  EXPECT_FALSE(mentions(r, "item 0")) << describe(r);
+}
+
+TEST(NestingCheck, PerSheetSizesAreHonoured) {
+  CheckSpec spec;
+  spec.margin_mm = 5;
+  spec.sheet_width_mm = 10;  // ignored: the per-sheet list decides
+  spec.sheet_height_mm = 10;
+  spec.sheets = {{100, 50, {}}, {50, 100, {}}};
+  const std::vector<PolygonWithHoles> shapes = {{rect(0, 0, 80, 20), {}}};
+  const CheckReport wide = check_nesting(shapes, {{0, 0, 0, {5, 5}}}, spec);
+  EXPECT_TRUE(wide.ok()) << describe(wide);
+  const CheckReport tall = check_nesting(shapes, {{0, 1, 0, {5, 5}}}, spec);
+  EXPECT_TRUE(mentions(tall, "outside the sheet (margin 5 mm) by 40 mm")) << describe(tall);
+  // Turned upright it fits the tall sheet: 90 deg maps [0, 80] x [0, 20] to [-20, 0] x [0, 80].
+  const CheckReport upright = check_nesting(shapes, {{0, 1, 90, {25, 5}}}, spec);
+  EXPECT_TRUE(upright.ok()) << describe(upright);
+  // A zero width means a strip only without the list.
+  spec.sheet_width_mm = 0;
+  EXPECT_TRUE(mentions(check_nesting(shapes, {{0, 1, 0, {5, 5}}}, spec), "outside the sheet"));
+}
+
+TEST(NestingCheck, InvalidKeepOutRegionIsReported) {
+  CheckSpec spec;
+  spec.sheets.push_back({100, 100, {{{{0, 0}, {10, 10}, {10, 0}, {0, 10}}, {}}}});
+  const CheckReport r = check_nesting({square(10)}, {{0, 0, 0, {50, 50}}}, spec);
+  EXPECT_TRUE(mentions(r, "keep-out region 0 of sheet 0 is not a valid polygon")) << describe(r);
+  // A hole reaching out of its outer ring, and two holes overlapping.
+  CheckSpec holes;
+  holes.sheets.push_back({100, 100, {{rect(0, 0, 20, 20), {rect(10, 5, 30, 15)}},
+                                     {rect(40, 40, 80, 80), {rect(45, 45, 60, 60), rect(55, 55, 70, 70)}}}});
+  const CheckReport h = check_nesting({square(10)}, {{0, 0, 0, {85, 5}}}, holes);
+  EXPECT_TRUE(mentions(h, "region 0 of sheet 0 is not a valid polygon (hole 0 is not inside")) << describe(h);
+  EXPECT_TRUE(mentions(h, "region 1 of sheet 0 is not a valid polygon (holes 0 and 1 overlap")) << describe(h);
+}
+
 }  // namespace
 }  // namespace crdbrd::nesting
