@@ -31,6 +31,33 @@ CLI::Validator number_above_zero(bool zero_allowed) {
       zero_allowed ? "NON-NEGATIVE" : "POSITIVE");
 }
 
+std::string format(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+/// "3 of A4 (297 x 210 mm), lower bound 3" for sheets of one kind; for mixed stock (or a choice
+/// of stock) the area too: "3 (2 x 600x400, 1 x A4) = 0.54 m², lower bound 2 sheets / 0.41 m²".
+std::string sheets_text(const layout::LayoutSummary& s, const layout::LayoutOptions& o) {
+  std::string out = std::to_string(s.sheets);
+  const bool one_kind = s.stock_used.size() == 1 && !s.stock_used.front().remnant;
+  if (one_kind) {
+    const layout::StockUse& u = s.stock_used.front();
+    out += " of " + u.name + " (" + format("%.0f", u.width_mm) + " x " + format("%.0f", u.height_mm) + " mm)";
+  } else {
+    std::string kinds;
+    for (const layout::StockUse& u : s.stock_used)
+      kinds += (kinds.empty() ? "" : ", ") + std::to_string(u.sheets) + " x " + u.name;
+    out += " (" + kinds + ") = " + format("%.3g", s.sheets_area_mm2 / 1e6) + " m²";
+  }
+  out += ", lower bound " + std::to_string(s.lower_bound_sheets);
+  if (!one_kind || o.stock.size() > 1)
+    out += " sheet" + std::string(s.lower_bound_sheets == 1 ? "" : "s") + " / " +
+           format("%.3g", s.lower_bound_area_mm2 / 1e6) + " m²";
+  return out;
+}
+
 }  // namespace
 
 CLI::Validator positive() { return number_above_zero(false); }
@@ -130,7 +157,15 @@ void add_layout_options(CLI::App& cmd, LayoutArgs& a) {
   for (const auto& p : layout::sheet_presets()) presets += (presets.empty() ? "" : ", ") + p.name;
   cmd.add_option("-o,--output", a.output, "Job folder to write (created if missing)")->capture_default_str();
   cmd.add_option("--sheet", a.sheet, "Sheet size WxH in mm (or WxHin), or a preset: " + presets)
-      ->capture_default_str();
+      ->capture_default_str()
+      ->each([&a](const std::string&) { a.sheet_given = true; });
+  cmd.add_option("--sheets", a.sheets,
+                 "Stock to use instead of --sheet: sizes with optional counts and remnant files (the SVG or DXF "
+                 "of an offcut), comma-separated, e.g. 600x400*2,A4*10,offcut.svg (no count: as many as needed); "
+                 "the sheets that use the least board area are chosen")
+      ->each([&a](const std::string&) { a.sheets_given = true; });
+  cmd.add_flag("--group-steps", a.group_steps,
+               "Keep the parts of one assembly step on few sheets, when that costs no sheet");
   cmd.add_option("--margin", a.margin_mm, "Distance of every part from the sheet's edge, mm")
       ->capture_default_str()->check(non_negative());
   cmd.add_option("--spacing", a.spacing_mm, "Distance between parts, mm")->capture_default_str()->check(non_negative());
@@ -157,7 +192,13 @@ void add_layout_options(CLI::App& cmd, LayoutArgs& a) {
 
 layout::LayoutOptions layout_options(const LayoutArgs& a) {
   layout::LayoutOptions o;
-  o.sheet = layout::parse_sheet_size(a.sheet);
+  if (a.sheets_given && a.sheet_given)
+    throw Error(ExitCode::usage, "--sheet " + a.sheet + " and --sheets " + a.sheets +
+                                     ": give one of them; --sheets takes the sizes with counts (e.g. --sheets " +
+                                     a.sheet + " for as many as needed, " + a.sheet + "*3 for three)");
+  if (a.sheets_given || !a.sheets.empty()) o.stock = layout::parse_stock(a.sheets);
+  else o.sheet = layout::parse_sheet_size(a.sheet);
+  o.group_steps = a.group_steps;
   o.margin_mm = a.margin_mm;
   o.spacing_mm = a.spacing_mm;
   o.rotations_deg = layout::parse_rotations(a.rotations, a.grain_lock);
@@ -189,9 +230,11 @@ layout::LayoutSummary lay_out(const Design& design, const layout::LayoutOptions&
     std::cerr << "crdbrd: warning: " << s.labels_left_out
               << " label(s) found no room inside their part and were left out (try a smaller --label-height)\n";
   if (quiet) return s;
-  std::printf("sheets      %d of %s (%.0f x %.0f mm), %d parts, utilization %.1f %%\n", s.sheets,
-              options.sheet.name.c_str(), options.sheet.width_mm, options.sheet.height_mm, s.parts,
+  std::printf("sheets      %s, %d parts, utilization %.1f %%\n", sheets_text(s, options).c_str(), s.parts,
               s.utilization_percent);
+  if (s.offcut.sheet >= 0)
+    std::printf("offcut      %.0f x %.0f mm left on sheet %d\n", s.offcut.width_mm, s.offcut.height_mm,
+                s.offcut.sheet + 1);
   std::printf("paths       cut %.2f m, score %.2f m\n", s.cut_length_mm / 1000, s.score_length_mm / 1000);
   std::printf("nesting     %.2f s, %ld layouts tried\n", lay.nest_seconds, lay.nest_evaluations);
   std::printf("job         %s/ (layout.json, sheet-N.svg/.dxf/.png, preview.pdf, %ssummary.json)\n", dir.c_str(),

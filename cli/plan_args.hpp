@@ -57,6 +57,10 @@ struct LayoutArgs {
   std::string design;
   std::string output = "job";
   std::string sheet = "600x400";
+  bool sheet_given = false;  // --sheet was on the command line (it excludes --sheets)
+  std::string sheets;        // --sheets: a stock list (parse_stock)
+  bool sheets_given = false;
+  bool group_steps = false;
   double margin_mm = 5;
   double spacing_mm = 2;
   std::string rotations = "4";
@@ -73,7 +77,8 @@ struct LayoutArgs {
 };
 
 void add_layout_options(CLI::App& cmd, LayoutArgs& a);
-/// Throws Error(usage) for a bad sheet, rotation list or print paper.
+/// Throws Error(usage) for a bad sheet or stock list (or both --sheet and --sheets), rotation
+/// list or print paper.
 layout::LayoutOptions layout_options(const LayoutArgs& a);
 
 /// Lays the design out and writes the job folder `dir` (as `crdbrd layout`); prints the summary

@@ -32,6 +32,42 @@ std::string sheet_file(int sheet_index, const char* ext) {
   return "sheet-" + std::to_string(sheet_index + 1) + "." + ext;
 }
 
+json ring_json(const Ring& ring) {
+  json pts = json::array();
+  for (Vec2 q : ring) pts.push_back(point(q));
+  return pts;
+}
+
+json regions_json(const std::vector<PolygonWithHoles>& regions) {
+  json out = json::array();
+  for (const auto& r : regions) {
+    json holes = json::array();
+    for (const Ring& h : r.holes) holes.push_back(ring_json(h));
+    out.push_back({{"outer", ring_json(r.outer)}, {"holes", std::move(holes)}});
+  }
+  return out;
+}
+
+json stock_json(const std::vector<NestBin>& stock) {
+  json out = json::array();
+  for (const NestBin& b : stock) {
+    json e = {{"name", b.name},
+              {"width", um(b.width_mm)},
+              {"height", um(b.height_mm)},
+              {"count", b.count == NestBin::kUnlimited ? json(nullptr) : json(b.count)}};
+    if (!b.keep_out.empty()) e["keep_out"] = regions_json(b.keep_out);
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+/// 1-based sheet, mm; null for none.
+json offcut_json(const Offcut& c) {
+  if (c.sheet < 0) return nullptr;
+  return {{"sheet", c.sheet + 1}, {"x", um(c.x_mm)}, {"y", um(c.y_mm)}, {"width", um(c.width_mm)},
+          {"height", um(c.height_mm)}};
+}
+
 }  // namespace
 
 std::string layout_to_json(const Layout& layout) {
@@ -43,7 +79,7 @@ std::string layout_to_json(const Layout& layout) {
   j["coordinates"] = {{"origin", "bottom-left corner of each sheet"}, {"x", "right"}, {"y", "up"}};
   j["design"] = layout.design_name;
   j["thickness"] = um(layout.thickness_mm);
-  j["options"] = {{"sheet", {{"name", o.sheet.name}, {"width", um(o.sheet.width_mm)}, {"height", um(o.sheet.height_mm)}}},
+  j["options"] = {{"stock", stock_json(layout_stock(o))},
                   {"margin", um(o.margin_mm)},
                   {"spacing", um(o.spacing_mm)},
                   {"rotations_deg", o.rotations_deg},
@@ -51,7 +87,13 @@ std::string layout_to_json(const Layout& layout) {
                   {"kerf", um(o.tile.kerf_mm)},
                   {"flare", um(o.tile.flare_mm)},
                   {"labels", o.tile.labels},
-                  {"fit_test", o.fit_test}};
+                  {"fit_test", o.fit_test},
+                  {"group_steps", o.group_steps}};
+  // One sheet size (--sheet): as version 1 always wrote it.
+  if (o.stock.empty())
+    j["options"]["sheet"] = {{"name", o.sheet.name}, {"width", um(o.sheet.width_mm)}, {"height", um(o.sheet.height_mm)}};
+  j["lower_bound"] = {{"sheets", layout.lower_bound_sheets}, {"area", std::round(layout.lower_bound_area_mm2 * 10) / 10}};
+  j["offcut"] = offcut_json(layout.offcut);
   json parts = json::array();
   for (const auto& pt : layout.placements) {
     const Tile& t = layout.tiles[pt.tile];
@@ -70,14 +112,17 @@ std::string layout_to_json(const Layout& layout) {
     json paths = json::object();
     for (Operation op : kOperations) paths[operation_name(op)] = json::array();
     for (const auto& p : s.paths) paths[operation_name(p.operation)].push_back(path_json(p));
-    sheets.push_back({{"sheet", i + 1},
-                      {"width", um(s.width_mm)},
-                      {"height", um(s.height_mm)},
-                      {"parts_area", std::round(s.parts_area_mm2 * 10) / 10},
-                      {"files", {{"svg", sheet_file(static_cast<int>(i), "svg")},
-                                 {"dxf", sheet_file(static_cast<int>(i), "dxf")},
-                                 {"png", sheet_file(static_cast<int>(i), "png")}}},
-                      {"paths", std::move(paths)}});
+    json sj = {{"sheet", i + 1},
+               {"width", um(s.width_mm)},
+               {"height", um(s.height_mm)},
+               {"stock", s.stock_name},
+               {"parts_area", std::round(s.parts_area_mm2 * 10) / 10},
+               {"files", {{"svg", sheet_file(static_cast<int>(i), "svg")},
+                          {"dxf", sheet_file(static_cast<int>(i), "dxf")},
+                          {"png", sheet_file(static_cast<int>(i), "png")}}}};
+    if (!s.keep_out.empty()) sj["keep_out"] = regions_json(s.keep_out);
+    sj["paths"] = std::move(paths);
+    sheets.push_back(std::move(sj));
   }
   j["sheets"] = std::move(sheets);
   return j.dump(1) + "\n";
@@ -89,9 +134,20 @@ std::string summary_to_json(const Layout& layout, const LayoutSummary& s) {
   j["version"] = 1;
   j["design"] = layout.design_name;
   j["sheets"] = s.sheets;
-  j["sheet"] = {{"name", layout.options.sheet.name},
-                {"width", um(layout.options.sheet.width_mm)},
-                {"height", um(layout.options.sheet.height_mm)}};
+  // "sheet": the size of every sheet when they are all one (whole) stock kind.
+  if (s.stock_used.size() == 1 && !s.stock_used.front().remnant) {
+    const StockUse& u = s.stock_used.front();
+    j["sheet"] = {{"name", u.name}, {"width", um(u.width_mm)}, {"height", um(u.height_mm)}};
+  }
+  json used = json::array();
+  for (const StockUse& u : s.stock_used)
+    used.push_back({{"name", u.name}, {"width", um(u.width_mm)}, {"height", um(u.height_mm)},
+                    {"remnant", u.remnant}, {"sheets", u.sheets}});
+  j["stock_used"] = std::move(used);
+  j["sheets_area_mm2"] = std::round(s.sheets_area_mm2);
+  j["lower_bound_sheets"] = s.lower_bound_sheets;
+  j["lower_bound_area_mm2"] = std::round(s.lower_bound_area_mm2);
+  j["offcut"] = offcut_json(s.offcut);
   j["parts"] = s.parts;
   j["parts_area_mm2"] = std::round(s.parts_area_mm2);
   j["utilization_percent"] = std::round(s.utilization_percent * 10) / 10;
@@ -122,6 +178,37 @@ struct LayoutReader {
     if (!std::isfinite(v)) fail(where, "not a finite number");
     return v;
   }
+  Ring ring(const json& j, const std::string& where) const {
+    if (!j.is_array() || j.size() < 3) fail(where, "expected a ring of at least three [x, y] points");
+    Ring out;
+    for (const json& q : j) {
+      if (!q.is_array() || q.size() != 2) fail(where, "expected [x, y] pairs");
+      out.push_back({num(q[0], where), num(q[1], where)});
+    }
+    return out;
+  }
+  std::vector<PolygonWithHoles> regions(const json& j, const std::string& where) const {
+    if (!j.is_array()) fail(where, "expected an array of regions");
+    std::vector<PolygonWithHoles> out;
+    for (std::size_t i = 0; i < j.size(); ++i) {
+      const std::string w = where + "[" + std::to_string(i) + "]";
+      PolygonWithHoles r;
+      r.outer = ring(at(j[i], "outer", w), w + ".outer");
+      if (j[i].contains("holes")) {
+        const json& holes = j[i]["holes"];
+        if (!holes.is_array()) fail(w + ".holes", "expected an array of rings");
+        for (std::size_t k = 0; k < holes.size(); ++k)
+          r.holes.push_back(ring(holes[k], w + ".holes[" + std::to_string(k) + "]"));
+      }
+      out.push_back(std::move(r));
+    }
+    return out;
+  }
+  std::string text(const json& j, const char* key, const std::string& where) const {
+    if (!j.contains(key)) return {};
+    if (!j[key].is_string()) fail(where + "." + key, "expected a string");
+    return j[key].get<std::string>();
+  }
 };
 
 }  // namespace
@@ -140,11 +227,40 @@ Layout layout_from_json(const std::string& text, const std::string& name) {
   Layout lay;
   if (j.contains("design") && j["design"].is_string()) lay.design_name = j["design"];
   if (j.contains("thickness")) lay.thickness_mm = r.num(j["thickness"], "thickness");
+  // One sheet size ("sheet", as every job before stock lists has it), else the stock list.
   if (j.contains("options") && j["options"].contains("sheet")) {
     const json& sh = j["options"]["sheet"];
     if (sh.contains("name") && sh["name"].is_string()) lay.options.sheet.name = sh["name"];
     lay.options.sheet.width_mm = r.num(r.at(sh, "width", "options.sheet"), "options.sheet.width");
     lay.options.sheet.height_mm = r.num(r.at(sh, "height", "options.sheet"), "options.sheet.height");
+  } else if (j.contains("options") && j["options"].contains("stock")) {
+    const json& st = j["options"]["stock"];
+    if (!st.is_array() || st.empty()) r.fail("options.stock", "expected a list of stock kinds");
+    for (std::size_t i = 0; i < st.size(); ++i) {
+      const std::string w = "options.stock[" + std::to_string(i) + "]";
+      NestBin b;
+      b.name = r.text(st[i], "name", w);
+      b.width_mm = r.num(r.at(st[i], "width", w), w + ".width");
+      b.height_mm = r.num(r.at(st[i], "height", w), w + ".height");
+      if (!(b.width_mm > 0 && b.height_mm > 0)) r.fail(w, "the stock size must be positive");
+      b.count = NestBin::kUnlimited;
+      if (st[i].contains("count") && !st[i]["count"].is_null()) {
+        const json& c = st[i]["count"];
+        if (!c.is_number_integer() || c.get<long>() < 1 || c.get<long>() > 1000000)
+          r.fail(w + ".count", "expected a whole number of sheets, or null for as many as needed");
+        b.count = c.get<int>();
+      }
+      if (st[i].contains("keep_out")) b.keep_out = r.regions(st[i]["keep_out"], w + ".keep_out");
+      lay.options.stock.push_back(std::move(b));
+    }
+  }
+  if (j.contains("lower_bound") && j["lower_bound"].is_object()) {
+    const json& lb = j["lower_bound"];
+    if (lb.contains("sheets")) {
+      if (!lb["sheets"].is_number_integer()) r.fail("lower_bound.sheets", "expected a whole number");
+      lay.lower_bound_sheets = lb["sheets"];
+    }
+    if (lb.contains("area")) lay.lower_bound_area_mm2 = r.num(lb["area"], "lower_bound.area");
   }
   const json& sheets = r.at(j, "sheets", "top level");
   if (!sheets.is_array()) r.fail("sheets", "expected an array");
@@ -156,6 +272,9 @@ Layout layout_from_json(const std::string& text, const std::string& name) {
     s.height_mm = r.num(r.at(sj, "height", w), w + ".height");
     if (!(s.width_mm > 0 && s.height_mm > 0)) r.fail(w, "the sheet size must be positive");
     if (sj.contains("parts_area")) s.parts_area_mm2 = r.num(sj["parts_area"], w + ".parts_area");
+    // Jobs before stock lists: every sheet is the one sheet size of the options.
+    s.stock_name = sj.contains("stock") ? r.text(sj, "stock", w) : lay.options.sheet.name;
+    if (sj.contains("keep_out")) s.keep_out = r.regions(sj["keep_out"], w + ".keep_out");
     const json& paths = r.at(sj, "paths", w);
     for (Operation op : kOperations) {
       const std::string wo = w + ".paths." + operation_name(op);
@@ -184,6 +303,17 @@ Layout layout_from_json(const std::string& text, const std::string& name) {
     lay.sheets.push_back(std::move(s));
   }
   if (lay.sheets.empty()) r.fail("sheets", "the layout has no sheet");
+  if (j.contains("offcut") && !j["offcut"].is_null()) {
+    const json& c = j["offcut"];
+    const json& sheet = r.at(c, "sheet", "offcut");
+    if (!sheet.is_number_integer() || sheet.get<long>() < 1 || sheet.get<long>() > static_cast<long>(lay.sheets.size()))
+      r.fail("offcut.sheet", "expected a sheet number from 1 to " + std::to_string(lay.sheets.size()));
+    lay.offcut.sheet = sheet.get<int>() - 1;
+    lay.offcut.x_mm = r.num(r.at(c, "x", "offcut"), "offcut.x");
+    lay.offcut.y_mm = r.num(r.at(c, "y", "offcut"), "offcut.y");
+    lay.offcut.width_mm = r.num(r.at(c, "width", "offcut"), "offcut.width");
+    lay.offcut.height_mm = r.num(r.at(c, "height", "offcut"), "offcut.height");
+  }
   return lay;
 }
 

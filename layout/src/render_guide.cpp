@@ -212,11 +212,23 @@ void guide_page(cairo_t* cr, const Layout& layout, const Design& design, const A
   cairo_stroke(cr);
 
   // The job in numbers.
+  // Sheets of one size: "of 600 x 400 mm"; mixed stock: how many of each ("2 x 600x400, 1 x A4").
+  std::string sizes;
   const Sheet* first = layout.sheets.empty() ? nullptr : &layout.sheets.front();
+  bool one_size = first != nullptr;
+  for (const Sheet& s : layout.sheets)
+    one_size &= s.width_mm == first->width_mm && s.height_mm == first->height_mm && s.keep_out.empty();
+  if (one_size) {
+    sizes = " of " + format("%.0f", first->width_mm) + " x " + format("%.0f", first->height_mm) + " mm";
+  } else if (first) {
+    for (const StockUse& u : summarize(layout).stock_used)
+      sizes += (sizes.empty() ? " (" : ", ") + std::to_string(u.sheets) + " x " + u.name;
+    sizes += ")";
+  }
   cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
   text_at(cr, 36, 78,
        std::to_string(f.pieces) + " pieces on " + std::to_string(f.sheets) + " sheet" + (f.sheets == 1 ? "" : "s") +
-           (first ? " of " + format("%.0f", first->width_mm) + " x " + format("%.0f", first->height_mm) + " mm" : "") +
+           sizes +
            ", " + format("%.1f", design.thickness_mm) + " mm board" +
            (f.fit_test_parts ? " (and " + std::to_string(f.fit_test_parts) + " fit-test parts)" : ""),
        12, true);

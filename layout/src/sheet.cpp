@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "crdbrd/layout/remnant.hpp"
 #include "crdbrd/planner/error.hpp"
 
 namespace crdbrd::layout {
@@ -58,12 +59,15 @@ const std::vector<SheetSize>& sheet_presets() {
   return presets;
 }
 
-SheetSize parse_sheet_size(const std::string& text) {
+namespace {
+
+/// parse_sheet_size, its errors starting with `what` ("--sheet 600xabc").
+SheetSize parse_size(const std::string& text, const std::string& what) {
   const std::string key = lower(trim(text));
   for (const auto& p : sheet_presets())
     if (lower(p.name) == key) return p;
   auto bad = [&](const std::string& why) {
-    return Error(ExitCode::usage, "--sheet " + text + ": " + why +
+    return Error(ExitCode::usage, what + ": " + why +
                                       "; give WxH in millimetres (e.g. 600x400, or 12x24in in inches) "
                                       "or a preset: " + preset_list());
   };
@@ -84,6 +88,61 @@ SheetSize parse_sheet_size(const std::string& text) {
   if (w * unit < 10 || h * unit < 10) throw bad("a sheet must be at least 10 x 10 mm");
   if (w * unit > 10000 || h * unit > 10000) throw bad("a sheet side over 10 m is surely a typo");
   return SheetSize{trim(text), w * unit, h * unit};
+}
+
+bool is_remnant_file(const std::string& entry) {
+  const std::string l = lower(entry);
+  return l.size() > 4 && (l.ends_with(".svg") || l.ends_with(".dxf"));
+}
+
+}  // namespace
+
+SheetSize parse_sheet_size(const std::string& text) { return parse_size(text, "--sheet " + text); }
+
+std::vector<NestBin> parse_stock(const std::string& text) {
+  constexpr int kMaxCount = 10000;
+  const std::string how = "; give sizes with an optional count, comma-separated (e.g. 600x400*2,A4*10; no "
+                          "count: as many as needed), or the SVG or DXF file of a remnant";
+  if (trim(text).empty()) throw Error(ExitCode::usage, "--sheets: no stock given" + how);
+  std::vector<NestBin> stock;
+  std::size_t begin = 0;
+  for (int n = 1;; ++n) {
+    const std::size_t comma = text.find(',', begin);
+    const std::string entry = trim(text.substr(begin, comma == std::string::npos ? std::string::npos : comma - begin));
+    const std::string where = "--sheets " + text + ": entry " + std::to_string(n);
+    if (entry.empty()) throw Error(ExitCode::usage, where + " is empty" + how);
+    const std::size_t star = entry.rfind('*');
+    const std::string size = trim(entry.substr(0, star));
+    if (is_remnant_file(entry) || (star != std::string::npos && is_remnant_file(size))) {
+      if (star != std::string::npos && !is_remnant_file(entry))
+        throw Error(ExitCode::usage, where + " '" + entry + "': a remnant file is one sheet; drop the *" +
+                                         trim(entry.substr(star + 1)) + " (list the file again for a copy)");
+      stock.push_back(read_remnant(entry));
+      stock.back().count = 1;
+    } else {
+      if (size.empty()) throw Error(ExitCode::usage, where + " '" + entry + "' has a count but no size" + how);
+      const SheetSize s = parse_size(size, where + " '" + entry + "'");
+      int count = NestBin::kUnlimited;
+      if (star != std::string::npos) {
+        const std::string c = trim(entry.substr(star + 1));
+        double v = 0;
+        if (!parse_number(c, v) || v != std::floor(v) || v < 1 || v > kMaxCount)
+          throw Error(ExitCode::usage, where + " '" + entry + "': the count '" + c + "' is not a whole number from 1 to " +
+                                           std::to_string(kMaxCount) + "; write SIZE*COUNT, e.g. A4*10, or leave "
+                                           "the count out for as many as needed");
+        count = static_cast<int>(v);
+      }
+      NestBin bin;
+      bin.width_mm = s.width_mm;
+      bin.height_mm = s.height_mm;
+      bin.count = count;
+      bin.name = s.name;
+      stock.push_back(std::move(bin));
+    }
+    if (comma == std::string::npos) break;
+    begin = comma + 1;
+  }
+  return stock;
 }
 
 std::vector<double> parse_rotations(const std::string& text, bool grain_lock) {

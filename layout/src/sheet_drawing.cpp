@@ -1,5 +1,5 @@
 /// \file sheet_drawing.cpp
-/// A sheet drawn with Cairo (sheet_drawing.hpp): moved here unchanged from render_cairo.cpp.
+/// A sheet drawn with Cairo (sheet_drawing.hpp), first moved here from render_cairo.cpp.
 #include "sheet_drawing.hpp"
 
 #include <cmath>
@@ -20,6 +20,21 @@ void draw_sheet(cairo_t* cr, const Sheet& s, double line_width) {
     cairo_device_to_user_distance(cr, &w, &dummy);
     return std::fabs(w);
   };
+  // A remnant's missing or used regions, light grey: not cut, there to see where the board is.
+  // Each region is filled alone: regions may overlap.
+  for (const PolygonWithHoles& region : s.keep_out) {
+    cairo_new_path(cr);
+    for (std::size_t r = 0; r <= region.holes.size(); ++r) {
+      const Ring& ring = r == 0 ? region.outer : region.holes[r - 1];
+      if (ring.size() < 3) continue;
+      cairo_move_to(cr, ring[0].x, ring[0].y);
+      for (std::size_t i = 1; i < ring.size(); ++i) cairo_line_to(cr, ring[i].x, ring[i].y);
+      cairo_close_path(cr);
+    }
+    cairo_set_fill_rule(cr, CAIRO_FILL_RULE_EVEN_ODD);
+    cairo_set_source_rgb(cr, 0.82, 0.82, 0.82);
+    cairo_fill(cr);
+  }
   // Parts: cut-outer minus cut-inner, even-odd, in a light cardboard colour.
   cairo_new_path(cr);
   for (const SheetPath& p : s.paths) {

@@ -1,8 +1,9 @@
 #pragma once
 /// \file sheet_drawing.hpp
 /// Private to crdbrd::layout: a sheet drawn with Cairo the way every page and thumbnail shows it
-/// (parts filled light cardboard, grey sheet border, strokes in the operation colours). Shared
-/// by render_cairo.cpp (thumbnail, preview sheet pages) and render_tiles.cpp (tiled print).
+/// (a remnant's keep-out regions light grey, parts filled light cardboard, grey sheet border,
+/// strokes in the operation colours). Shared by render_cairo.cpp (thumbnail, preview sheet
+/// pages) and render_tiles.cpp (tiled print).
 #include <cairo.h>
 
 #include "crdbrd/layout/layout.hpp"

@@ -132,7 +132,10 @@ TEST(DxfHeader, AnEmptySheetHasAutoCadsEmptyExtents) {
   const std::string python = python_with_ezdxf();
   if (python.empty()) GTEST_SKIP() << "python3-ezdxf not installed";
   Layout L;
-  L.sheets.push_back(Sheet{300, 200, {}, 0});
+  Sheet empty;
+  empty.width_mm = 300;
+  empty.height_mm = 200;
+  L.sheets.push_back(empty);
   const fs::path file = fs::temp_directory_path() / ("crdbrd_empty_" + std::to_string(::getpid()) + ".dxf");
   {
     std::ofstream out(file, std::ios::binary);

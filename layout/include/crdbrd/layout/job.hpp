@@ -15,8 +15,10 @@ namespace crdbrd::layout {
 std::string layout_to_json(const Layout& layout);
 std::string summary_to_json(const Layout& layout, const LayoutSummary& summary);
 
-/// Reads a job's layout.json back: the sheets with their paths, the sheet size, the design name
-/// and the thickness (tiles and placements are not read: machines need only the paths).
+/// Reads a job's layout.json back: the sheets with their paths, sizes, stock names and keep-out
+/// regions, the sheet size (options.sheet) or the stock list (options.stock), the lower bound,
+/// the offcut, the design name and the thickness (tiles and placements are not read: machines
+/// need only the paths). Older jobs (one options.sheet, no stock) read as sheets of that size.
 /// Throws Error(file_unreadable) for a missing or empty file, Error(bad_format) naming the file
 /// and the field for anything malformed.
 Layout read_layout(const std::string& layout_json_path);

@@ -1,8 +1,11 @@
 #pragma once
 /// \file sheet.hpp
-/// Sheet sizes: "WxH" in mm (or with an "in" suffix), or a preset name.
+/// Sheet sizes: "WxH" in mm (or with an "in" suffix), or a preset name; stock lists of them
+/// with counts, and remnants (offcut outlines from an SVG or DXF file).
 #include <string>
 #include <vector>
+
+#include "crdbrd/layout/nest.hpp"
 
 namespace crdbrd::layout {
 
@@ -16,6 +19,14 @@ struct SheetSize {
 SheetSize parse_sheet_size(const std::string& text);
 /// The presets, for --help and error messages.
 const std::vector<SheetSize>& sheet_presets();
+
+/// A stock list (--sheets): comma-separated entries, each a size as parse_sheet_size takes it
+/// with an optional "*COUNT" (no count: as many as needed, NestBin::kUnlimited), or the path of
+/// a remnant, an SVG or DXF file (read_remnant: one sheet, no count), e.g.
+/// "600x400*2,A4*10,offcut.svg". Bins are named by the size as given ("600x400", "A4") or the
+/// remnant's file name, in the order given. Throws Error(usage) naming the entry, what is wrong
+/// and the fix; read_remnant's errors for a remnant file.
+std::vector<NestBin> parse_stock(const std::string& text);
 
 /// Rotations for the nester: "4" (steps over 360), "0,90,180" (a list, degrees), "free".
 /// Grain lock keeps the grain direction: only 0 and 180 are allowed.
