@@ -28,6 +28,14 @@ if(TARGET crdbrd_nesting_check)
   target_link_libraries(crdbrd_bench_nesting PRIVATE crdbrd::nesting_check crdbrd::layout crdbrd::planner
                         nlohmann_json::nlohmann_json PkgConfig::POLYCLIPPING nlopt Threads::Threads)
   crdbrd_warnings(crdbrd_bench_nesting)
+
+  # Fewest sheets (issue 20): ten meshes' tile sets x grids 4/8/12 x A4/A3/600x400/12x24in.
+  add_executable(crdbrd_bench_sheets bench_sheets.cpp)
+  target_compile_definitions(crdbrd_bench_sheets PRIVATE ${CRDBRD_LIBNEST2D_DEFS}
+                             CRDBRD_TEST_DATA="${CRDBRD_TEST_DATA}")
+  target_link_libraries(crdbrd_bench_sheets PRIVATE crdbrd::nesting_check crdbrd::layout crdbrd::planner
+                        nlohmann_json::nlohmann_json PkgConfig::POLYCLIPPING nlopt Threads::Threads)
+  crdbrd_warnings(crdbrd_bench_sheets)
 else()
   message(STATUS "CRDBRD_BUILD_TESTS is off: the nesting benchmarks are not built")
 endif()

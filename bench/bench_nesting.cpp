@@ -44,20 +44,19 @@
 #include "crdbrd/planner/mesh.hpp"
 #include "crdbrd/planner/planner.hpp"
 #include "nest_support.hpp"
+#include "sheet_cases.hpp"
 
 namespace {
 
 using namespace crdbrd;
-using Clock = std::chrono::steady_clock;
+using bench::Clock;
+using bench::check_word;
+using bench::seconds_since;
 bool g_skip_crdbrd = false;  ///< --libnest2d-only
 unsigned g_seed = 1;         ///< --seed: the nester's seed
 long g_evaluations = 1'000'000'000;  ///< --evaluations: the nester's evaluation budget
 double g_simplify_mm = 0;    ///< --simplify: Douglas-Peucker tolerance for the pieces' outlines
 std::string g_svg_dir;       ///< --svg: write each strip layout there as NAME-seedN.svg
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 /// Published best densities (percent) from the README's table: | name | parts | rot | best | mean |.
 std::map<std::string, std::string> published_best(const std::filesystem::path& dir) {
@@ -86,10 +85,6 @@ std::string strip_svg(const std::vector<layout::NestItem>& items, const layout::
     for (const Ring& h : shape.holes) sheet.paths.push_back({layout::Operation::cut_inner, pl.item, {h, true}});
   }
   return layout::sheet_svg(view, 0);
-}
-
-std::string check_word(const nesting::CheckReport& r) {
-  return r.ok() ? "ok" : std::to_string(r.violations.size()) + " viol.";
 }
 
 void strip_part(const std::filesystem::path& dir, const std::vector<std::string>& only, double budget,
@@ -176,16 +171,8 @@ void sheet_part(const std::vector<TileSet>& sets, double budget, int threads) {
     o.seed = g_seed;
     o.margin_mm = margin;
     o.spacing_mm = spacing;
-    std::vector<Ring> outers;
-    std::vector<double> areas;
-    double part_area = 0;
-    for (const auto& it : items) {
-      outers.push_back(it.shape.outer);
-      double a = std::abs(signed_area(it.shape.outer));
-      for (const Ring& h : it.shape.holes) a -= std::abs(signed_area(h));
-      areas.push_back(a);
-      part_area += a;
-    }
+    const bench::HullInput hulls = bench::hull_input(items);
+    const double part_area = hulls.total_area_mm2;
     std::string sheets = "-", util = "-", evals = "-", check = "-";
     double t = 0;
     const auto t0 = Clock::now();
@@ -204,7 +191,7 @@ void sheet_part(const std::vector<TileSet>& sets, double budget, int threads) {
       t = seconds_since(t0);
       check = std::string("error: ") + e.what();
     }
-    const ln2d::SheetRun ln = ln2d::best_sheets(outers, areas, W, H, margin, spacing, rotations);
+    const ln2d::SheetRun ln = ln2d::best_sheets(hulls.outers, hulls.areas, W, H, margin, spacing, rotations);
     std::string ln_sheets = std::to_string(ln.sheets);
     if (ln.unplaced > 0) ln_sheets += " (" + std::to_string(ln.unplaced) + " dropped)";
     if (!ln.check.ok())
@@ -268,13 +255,8 @@ int main(int argc, char** argv) {
           sets.push_back({std::filesystem::path(f).stem().string(), read_design(f)});
       } else {
         for (const char* mesh : {"bunny00", "elephant", "armadillo", "camel", "cow"}) {
-          MeshLoadOptions lo;
-          lo.size_mm = 200;
-          PlanOptions po;
-          po.grid = {8, 8, 8};
-          po.thickness_mm = 3;
           const auto t0 = Clock::now();
-          Design d = plan(load_mesh(std::string(CRDBRD_TEST_DATA) + "/" + mesh + ".off", lo), po).design;
+          Design d = bench::plan_test_mesh(mesh, 8, 200, 3);
           std::fprintf(stderr, "planned %s at grid 8: %zu pieces in %.1f s\n", mesh, d.pieces.size(),
                        seconds_since(t0));
           sets.push_back({std::string(mesh) + "_g8", std::move(d)});
