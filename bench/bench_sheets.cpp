@@ -5,7 +5,8 @@
 /// crdbrd layout judged by the independent nesting check (tests/nesting/nesting_check.hpp). Not a
 /// test: it prints, it asserts nothing.
 ///
-/// Tile sets: `crdbrd plan MESH --size 180 --thickness 3 --grid G` (180 mm keeps every piece
+/// Tile sets: `crdbrd plan MESH --size 200 --thickness 3 --grid G` (`crdbrd plan`'s default size,
+/// --size MM to change it; a case whose pieces do not fit its sheet says so) (200 mm keeps every piece
 /// within an A4 sheet's 287 x 200 mm usable area), planned in-process once and cached as design
 /// JSON in --design-dir. Items exactly as `crdbrd layout` makes them (layout.cpp make_layout):
 /// layout::make_tiles with the default TileOptions, NestItem{tile.cut, rotations}, margin,
@@ -19,7 +20,10 @@
 ///
 /// Usage: crdbrd_bench_sheets [--time S] [--threads N] [--seed N] [--evaluations N]
 ///                            [--only MESH]... [--grid N]... [--sheet NAME]...
-///                            [--design-dir DIR] [--no-libnest2d] [--fresh-libnest2d]
+///                            [--design-dir DIR] [--no-libnest2d] [--fresh-libnest2d] [--size MM]
+///                            [--libnest2d-default]
+///   --libnest2d-default  libnest2d's default configuration only (6x faster; a case whose best of
+///                    all configurations is cached uses that)
 ///   --time S         nest_stock's budget per case (default: LayoutOptions' time_limit_s)
 ///   --threads N      nester threads (default 2)
 ///   --seed N         the nester's seed (default: LayoutOptions' seed)
@@ -55,7 +59,8 @@ using namespace crdbrd;
 using bench::Clock;
 using bench::seconds_since;
 
-constexpr double kSizeMm = 180, kThicknessMm = 3;
+double kSizeMm = 200;  // --size; `crdbrd plan`'s default
+constexpr double kThicknessMm = 3;
 const std::vector<std::string> kMeshes = {"elephant", "armadillo", "bunny00", "cow", "camel",
                                           "bull", "dino", "man", "triceratops", "cactus"};
 
@@ -72,6 +77,7 @@ struct Settings {
   std::string design_dir = "/tmp/crdbrd_sheet_designs";
   bool libnest2d = true;
   bool fresh_libnest2d = false;
+  bool libnest2d_default = false;  // --libnest2d-default: its default configuration only (center, accuracy 0.65)
 };
 
 /// The design of MESH at grid G: read from the cache, else planned and written there.
@@ -175,19 +181,30 @@ LibnestFigures libnest2d_figures(const std::string& mesh, int grid, const layout
   char name[160];
   std::snprintf(name, sizeof name, "libnest2d_%s_g%d_%gmm_%s_m%g_s%g.txt", mesh.c_str(), grid, kSizeMm,
                 sheet.name.c_str(), lo.margin_mm, lo.spacing_mm);
-  const std::filesystem::path file = std::filesystem::path(st.design_dir) / name;
+  std::filesystem::path file = std::filesystem::path(st.design_dir) / name;
+  const std::filesystem::path default_file = file.string() + ".default";
   LibnestFigures f;
   if (!st.fresh_libnest2d) {
-    std::ifstream in(file);
-    int ok = 0;
-    if (in >> f.sheets >> f.unplaced >> ok >> f.config >> f.seconds) {
-      f.check_ok = ok != 0;
-      return f;
+    // The best of all configurations when it was run; with --libnest2d-default, else the default's.
+    for (const auto& path : {file, default_file}) {
+      if (path == default_file && !st.libnest2d_default) break;
+      std::ifstream in(path);
+      int ok = 0;
+      if (in >> f.sheets >> f.unplaced >> ok >> f.config >> f.seconds) {
+        f.check_ok = ok != 0;
+        if (path == default_file) f.config += "(default)";
+        return f;
+      }
     }
   }
   const auto t0 = Clock::now();
-  const ln2d::SheetRun ln = ln2d::best_sheets(hulls.outers, hulls.areas, sheet.width_mm, sheet.height_mm,
-                                              lo.margin_mm, lo.spacing_mm, lo.rotations_deg);
+  const ln2d::SheetRun ln =
+      st.libnest2d_default
+          ? ln2d::run_sheets(hulls.outers, hulls.areas, sheet.width_mm, sheet.height_mm, lo.margin_mm,
+                             lo.spacing_mm, lo.rotations_deg, ln2d::all_configs().front())
+          : ln2d::best_sheets(hulls.outers, hulls.areas, sheet.width_mm, sheet.height_mm, lo.margin_mm,
+                              lo.spacing_mm, lo.rotations_deg);
+  if (st.libnest2d_default) file = default_file;
   f = {ln.sheets, ln.unplaced, ln.check.ok(), ln.config, seconds_since(t0)};
   if (!ln.check.ok())
     std::fprintf(stderr, "%s grid %d %s (libnest2d): %s\n", mesh.c_str(), grid, sheet.name.c_str(),
@@ -219,6 +236,11 @@ void run_case(const std::string& mesh, int grid, const std::vector<layout::NestI
   const auto t0 = Clock::now();
   double t = 0;
   try {
+    if (std::getenv("CRDBRD_BENCH_STRIP")) {  // experiment: the strip nester on the same parts
+      const auto sr = layout::nest_strip(items, H, o);
+      std::fprintf(stderr, "strip of height %.0f: length %.1f mm = %.2f sheets' usable width\n", H, sr.length_mm,
+                   (sr.length_mm - m) / (W - 2 * m));
+    }
     const layout::StockNestResult r = layout::nest_stock(items, stock, o);
     t = seconds_since(t0);
     crdbrd_sheets = int(r.sheets.size());
@@ -286,7 +308,7 @@ void run_case(const std::string& mesh, int grid, const std::vector<layout::NestI
 [[noreturn]] void usage() {
   std::fprintf(stderr,
                "usage: crdbrd_bench_sheets [--time S] [--threads N] [--seed N] [--evaluations N] [--only MESH]...\n"
-               "                           [--grid N]... [--sheet NAME]... [--design-dir DIR] [--no-libnest2d]\n"
+               "                           [--grid N]... [--sheet NAME]... [--design-dir DIR] [--no-libnest2d] [--size MM]\n"
                "                           [--fresh-libnest2d]\n");
   std::exit(2);
 }
@@ -313,6 +335,8 @@ int main(int argc, char** argv) {
     else if (a == "--sheet") st.sheets.push_back(next());
     else if (a == "--design-dir") st.design_dir = next();
     else if (a == "--no-libnest2d") st.libnest2d = false;
+    else if (a == "--size") kSizeMm = std::stod(next());
+    else if (a == "--libnest2d-default") st.libnest2d_default = true;
     else if (a == "--fresh-libnest2d") st.fresh_libnest2d = true;
     else usage();
   }

@@ -17,7 +17,7 @@ namespace {
 constexpr double kCompactStep0 = 0.02, kCompactStepMin = 0.0005;  // slices, share of the extent
 // pack_onto's strip: first slice (share of the sheet's usable width), growth after a success,
 // failed separations before the slice halves, and its least size.
-constexpr double kStripStep0 = 0.02, kStripGrow = 1.25, kStripStepMin = 0.001;
+constexpr double kStripStep0 = 0.01, kStripGrow = 1.0, kStripStepMin = 0.001;
 constexpr int kStripFailures = 6;
 
 // The widest nesting box of any orient: the gap between sheets laid side by side.
@@ -31,6 +31,94 @@ cInt widest_orient(const Nester& nester) {
 double box_area(const Box& b) { return double(b.maxx - b.minx) * double(b.maxy - b.miny); }
 
 }  // namespace
+
+// Drives the overlap of m to zero and, with a strip bin sb, its right edge down to `target`
+// slice by slice (see pack_onto); false if the budget runs out first.
+bool squeeze(Nester& nester, Separator& sep, Work& m, int sb, cInt target, Budget& budget, bool may_disrupt) {
+  auto rint = [](std::mt19937_64& g, cInt a, cInt b) { return b <= a ? a : a + cInt(g() % std::uint64_t(b - a + 1)); };
+  cInt L = sb >= 0 ? sep.bins()[std::size_t(sb)].x1 : 0;
+  struct Failed {
+    State s;
+    double loss;
+  };
+  std::vector<Failed> pool;
+  sep.reset_weights();
+  bool ok = false;
+  const long base = budget.used;
+  const long limit = budget.limit - base;
+  long tries = 0;  // every try counts, moves or not
+  // The strip's shrink: a slice of the strip bin removed at a random x (the parts right of it
+  // move left), from `L` to `len`; the step adapts (grows on success, halves after failures).
+  const cInt W = sb >= 0 ? target - sep.bins()[std::size_t(sb)].x0 : 0;
+  cInt step = std::max<cInt>(1, cInt(double(W) * kStripStep0));
+  State feasible_s = m.s;
+  cInt feasible_L = L;
+  int failures = 0;
+  auto shrink_to = [&](State& st, cInt from_len, cInt len) {
+    Rect& bin = sep.bins()[std::size_t(sb)];
+    bin.x1 = len;
+    const cInt cut = rint(sep.rng(), bin.x0, len);
+    for (Spot& q : st) {
+      if (q.b != sb || sep.slot(std::size_t(&q - st.data())).fixed) continue;
+      const Orient& o = nester.orient(q.o);
+      if (q.x + (o.box.minx + o.box.maxx) / 2 > cut) q.x -= from_len - len;
+      sep.clamp_in(q);
+    }
+  };
+  if (sb >= 0 && L > target) {
+    L = feasible_L;
+    const cInt len = std::max(target, L - step);
+    shrink_to(m.s, L, len);
+    L = len;
+  }
+  for (; base + sep.used() + tries < budget.limit && Clock::now() <= budget.until; ++tries) {
+    if (sep.separate(m, kExploreNoImprove, kExploreStrikes, limit - tries, budget.until) && sep.feasible(m.s)) {
+      if (sb < 0 || sep.right(m.s, sb) <= target) {
+        ok = true;
+        break;
+      }
+      // The strip is shorter: keep it, shorten it again.
+      if (std::getenv("CRDBRD_NEST_DEBUG"))
+        std::fprintf(stderr, "  strip %.1f mm over, step %.1f mm, %ld moves\n", double(sep.right(m.s, sb) - target) / nester.scale(),
+                     double(step) / nester.scale(), sep.used());
+      feasible_s = m.s;
+      feasible_L = std::max(target, sep.right(m.s, sb));
+      failures = 0;
+      pool.clear();
+      step = std::max<cInt>(1, cInt(double(step) * kStripGrow));
+      const cInt len = std::max(target, feasible_L - step);
+      sep.bins()[std::size_t(sb)].x1 = feasible_L;
+      shrink_to(m.s, feasible_L, len);
+      L = len;
+      sep.reset_weights();
+      continue;
+    }
+    if (sb >= 0 && ++failures >= kStripFailures && step > std::max<cInt>(1, cInt(double(W) * kStripStepMin))) {
+      // Too long a step: back to the last feasible strip, half the step.
+      step = std::max<cInt>(1, step / 2);
+      failures = 0;
+      pool.clear();
+      m.s = feasible_s;
+      sep.bins()[std::size_t(sb)].x1 = feasible_L;
+      const cInt len = std::max(target, feasible_L - step);
+      shrink_to(m.s, feasible_L, len);
+      L = len;
+      sep.reset_weights();
+      continue;
+    }
+    sep.recompute_all(m);
+    const double l = sep.total(m);
+    auto at = std::find_if(pool.begin(), pool.end(), [&](const Failed& f) { return l < f.loss; });
+    pool.insert(at, {m.s, l});
+    if (pool.size() > kPool) pool.pop_back();
+    std::normal_distribution<double> spread(0.0, kPoolSpread);
+    const double u = std::min(0.999, std::abs(spread(sep.rng())));
+    m.s = pool[std::size_t(u * double(pool.size()))].s;
+    if (may_disrupt) sep.disrupt(m.s);
+  }
+  budget.used = base + sep.used() + tries;
+  return ok;
+}
 
 bool pack_onto(Nester& nester, const std::vector<int>& kinds, const Packing& from, const std::vector<int>* home,
                Budget& budget, std::uint64_t seed, int threads, Packing& out) {
@@ -130,96 +218,16 @@ bool pack_onto(Nester& nester, const std::vector<int>& kinds, const Packing& fro
     p.y = rint(m.rng, y0, y1);
   }
   // The strip: its right edge where its parts end; the target: the sheet's usable right edge.
-  cInt target = 0, L = 0;
+  cInt target = 0;
   if (sb >= 0) {
     target = sep.bins()[std::size_t(sb)].x1;
-    L = std::max(target, sep.right(m.s, sb));
-    sep.bins()[std::size_t(sb)].x1 = L;
+    sep.bins()[std::size_t(sb)].x1 = std::max(target, sep.right(m.s, sb));
   }
   for (Spot& p : m.s) sep.clamp_in(p);
   sep.recompute_all(m);
   sep.index_all(m);
   for (std::size_t i : insert) sep.move_item(m, i);
-  struct Failed {
-    State s;
-    double loss;
-  };
-  std::vector<Failed> pool;
-  sep.reset_weights();
-  bool ok = false;
-  const long base = budget.used;
-  const long limit = budget.limit - base;
-  long tries = 0;  // every try counts, moves or not
-  // The strip's shrink: a slice of the strip bin removed at a random x (the parts right of it
-  // move left), from `L` to `len`; the step adapts (grows on success, halves after failures).
-  const cInt W = sb >= 0 ? target - (X[std::size_t(sb)] + K[std::size_t(kinds[std::size_t(sb)])].usable.x0) : 0;
-  cInt step = std::max<cInt>(1, cInt(double(W) * kStripStep0));
-  State feasible_s = m.s;
-  cInt feasible_L = L;
-  int failures = 0;
-  auto shrink_to = [&](State& st, cInt from_len, cInt len) {
-    Rect& bin = sep.bins()[std::size_t(sb)];
-    bin.x1 = len;
-    const cInt cut = rint(sep.rng(), bin.x0, len);
-    for (Spot& q : st) {
-      if (q.b != sb || sep.slot(std::size_t(&q - st.data())).fixed) continue;
-      const Orient& o = nester.orient(q.o);
-      if (q.x + (o.box.minx + o.box.maxx) / 2 > cut) q.x -= from_len - len;
-      sep.clamp_in(q);
-    }
-  };
-  if (sb >= 0 && L > target) {
-    L = feasible_L;
-    const cInt len = std::max(target, L - step);
-    shrink_to(m.s, L, len);
-    L = len;
-  }
-  for (; base + sep.used() + tries < budget.limit && Clock::now() <= budget.until; ++tries) {
-    if (sep.separate(m, kExploreNoImprove, kExploreStrikes, limit - tries, budget.until) && sep.feasible(m.s)) {
-      if (sb < 0 || sep.right(m.s, sb) <= target) {
-        ok = true;
-        break;
-      }
-      // The strip is shorter: keep it, shorten it again.
-      if (std::getenv("CRDBRD_NEST_DEBUG"))
-        std::fprintf(stderr, "  strip %.1f mm over, step %.1f mm, %ld moves\n", double(sep.right(m.s, sb) - target) / nester.scale(),
-                     double(step) / nester.scale(), sep.used());
-      feasible_s = m.s;
-      feasible_L = std::max(target, sep.right(m.s, sb));
-      failures = 0;
-      pool.clear();
-      step = std::max<cInt>(1, cInt(double(step) * kStripGrow));
-      const cInt len = std::max(target, feasible_L - step);
-      sep.bins()[std::size_t(sb)].x1 = feasible_L;
-      shrink_to(m.s, feasible_L, len);
-      L = len;
-      sep.reset_weights();
-      continue;
-    }
-    if (sb >= 0 && ++failures >= kStripFailures && step > std::max<cInt>(1, cInt(double(W) * kStripStepMin))) {
-      // Too long a step: back to the last feasible strip, half the step.
-      step = std::max<cInt>(1, step / 2);
-      failures = 0;
-      pool.clear();
-      m.s = feasible_s;
-      sep.bins()[std::size_t(sb)].x1 = feasible_L;
-      const cInt len = std::max(target, feasible_L - step);
-      shrink_to(m.s, feasible_L, len);
-      L = len;
-      sep.reset_weights();
-      continue;
-    }
-    sep.recompute_all(m);
-    const double l = sep.total(m);
-    auto at = std::find_if(pool.begin(), pool.end(), [&](const Failed& f) { return l < f.loss; });
-    pool.insert(at, {m.s, l});
-    if (pool.size() > kPool) pool.pop_back();
-    std::normal_distribution<double> spread(0.0, kPoolSpread);
-    const double u = std::min(0.999, std::abs(spread(sep.rng())));
-    m.s = pool[std::size_t(u * double(pool.size()))].s;
-    if (!home) sep.disrupt(m.s);
-  }
-  budget.used = base + sep.used() + tries;
+  const bool ok = squeeze(nester, sep, m, sb, target, budget, !home);
   if (!ok) return false;
   if (sb >= 0) sep.bins()[std::size_t(sb)].x1 = target;
   if (!sep.feasible(m.s)) return false;
@@ -236,6 +244,100 @@ bool pack_onto(Nester& nester, const std::vector<int>& kinds, const Packing& fro
     out.placed[i] = {int(i), p.o, renumber[std::size_t(p.b)], p.x - X[std::size_t(p.b)], p.y};
   }
   return true;
+}
+
+bool pack_strip(Nester& nester, int kind, int sheets, const Packing& from, Budget& budget, std::uint64_t seed,
+                int threads, Packing& out) {
+  const Kind& K = nester.kinds()[std::size_t(kind)];
+  const std::size_t n = nester.items();
+  if (sheets < 1 || K.barrier < 0 || !K.keep_out.empty()) return false;
+  for (int k : from.kinds)
+    if (k != kind) return false;
+  // The start's sheets edge to edge, fullest first; walls between the first `sheets` of them.
+  std::vector<double> full(from.kinds.size(), 0);
+  for (const Placed& p : from.placed)
+    if (p.sheet >= 0) full[std::size_t(p.sheet)] += nester.item_area(p.item);
+  std::vector<int> order(from.kinds.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return full[std::size_t(a)] > full[std::size_t(b)]; });
+  std::vector<cInt> at(from.kinds.size());
+  for (std::size_t r = 0; r < order.size(); ++r) at[std::size_t(order[r])] = cInt(r) * K.w;
+  std::vector<Slot> slots(n);
+  State s(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    slots[i] = {int(i), nester.item_orients(int(i)), nester.item_area(int(i)), false, 0};
+    const Placed& p = from.placed[i];
+    if (p.sheet < 0) {
+      if (std::getenv("CRDBRD_NEST_DEBUG")) std::fprintf(stderr, "  pack_strip: part %zu unplaced\n", i);
+      return false;
+    }
+    s[i] = {p.orient, 0, at[std::size_t(p.sheet)] + p.x, p.y};
+  }
+  for (int j = 1; j < sheets; ++j) {
+    slots.push_back({-1, {K.barrier}, box_area(nester.orient(K.barrier).box), true, 0});
+    s.push_back({K.barrier, 0, cInt(j) * K.w, 0});
+  }
+  const cInt target = cInt(sheets - 1) * K.w + K.usable.x1;
+  Rect strip = K.usable;
+  Separator sep(nester, std::move(slots), {strip}, seed, kWorkers, threads);
+  Work m;
+  m.rng.seed(mix(seed + 5));
+  m.s = s;
+  sep.bins()[0].x1 = std::max(target, sep.right(m.s, 0));
+  sep.recompute_all(m);
+  sep.index_all(m);
+  if (!squeeze(nester, sep, m, 0, target, budget, true)) {
+    if (std::getenv("CRDBRD_NEST_DEBUG")) std::fprintf(stderr, "  pack_strip: squeeze failed, budget %ld of %ld\n", budget.used, budget.limit);
+    return false;
+  }
+  // Each part to the sheet between the walls its centre lies in.
+  out.kinds.assign(std::size_t(sheets), kind);
+  out.placed.assign(n, Placed{});
+  for (std::size_t i = 0; i < n; ++i) {
+    const Spot& p = m.s[i];
+    const Box& b = nester.orient(p.o).box;
+    const int j = int(std::clamp<cInt>((p.x + (b.minx + b.maxx) / 2) / K.w, 0, sheets - 1));
+    out.placed[i] = {int(i), p.o, j, p.x - cInt(j) * K.w, p.y};
+  }
+  // Sheets left empty are dropped; the result is checked exactly as sheets.
+  std::vector<int> count(std::size_t(sheets), 0), renumber(std::size_t(sheets), -1);
+  for (const Placed& p : out.placed) ++count[std::size_t(p.sheet)];
+  std::vector<int> kinds;
+  for (int j = 0; j < sheets; ++j)
+    if (count[std::size_t(j)] > 0) renumber[std::size_t(j)] = int(kinds.size()), kinds.push_back(kind);
+  out.kinds = kinds;
+  for (Placed& p : out.placed) p.sheet = renumber[std::size_t(p.sheet)];
+  return packing_feasible(nester, out);
+}
+
+bool packing_feasible(Nester& nester, const Packing& p) {
+  const auto& K = nester.kinds();
+  const std::size_t n = p.placed.size(), B = p.kinds.size();
+  const cInt gap = widest_orient(nester) + 8 * kEps;
+  std::vector<cInt> X(B);
+  std::vector<Rect> rects(B);
+  cInt x = 0;
+  for (std::size_t b = 0; b < B; ++b) {
+    const Kind& k = K[std::size_t(p.kinds[b])];
+    X[b] = x;
+    rects[b] = {x + k.usable.x0, x + k.usable.x1, k.usable.y0, k.usable.y1};
+    x += k.w + gap;
+  }
+  std::vector<Slot> slots(n);
+  State s(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Placed& q = p.placed[i];
+    if (q.sheet < 0 || q.sheet >= int(B)) return false;
+    slots[i] = {int(i), nester.item_orients(int(i)), nester.item_area(int(i)), false, -1};
+    s[i] = {q.orient, q.sheet, X[std::size_t(q.sheet)] + q.x, q.y};
+  }
+  for (std::size_t b = 0; b < B; ++b)
+    for (const Placed& k : K[std::size_t(p.kinds[b])].keep_out) {
+      slots.push_back({-1, {k.orient}, box_area(nester.orient(k.orient).box), true, int(b)});
+      s.push_back({k.orient, int(b), X[b], 0});
+    }
+  Separator sep(nester, std::move(slots), std::move(rects), 1, 1, 1);
+  return sep.feasible(s);
 }
 
 Rect offcut_of(const Nester& nester, const Packing& p, int sheet) {

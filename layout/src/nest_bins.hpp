@@ -23,7 +23,7 @@ struct Packing {
   std::vector<Placed> placed;  // placed[i].item == i
   double stock_area(const Nester& nester) const {
     double a = 0;
-    for (int k : kinds) a += double(nester.kinds()[std::size_t(k)].w) * double(nester.kinds()[std::size_t(k)].h);
+    for (int k : kinds) a += nester.kinds()[std::size_t(k)].board_area;
     return a;
   }
 };
@@ -40,6 +40,17 @@ struct Budget {
 /// of the sheet the item must stay on. True with `out` on success.
 bool pack_onto(Nester& nester, const std::vector<int>& kinds, const Packing& from, const std::vector<int>* home,
                Budget& budget, std::uint64_t seed, int threads, Packing& out);
+
+/// Packs every item onto `sheets` sheets of kind `kind` (no keep-out regions; the start all on
+/// that kind): the start's sheets edge to edge, fullest first, as one strip with walls (the
+/// kind's barrier) where the first `sheets` sheets meet; the strip is shortened slice by slice
+/// anywhere along it, so every sheet is compressed, until it ends with the last sheet. Checked
+/// exactly as sheets before it is returned.
+bool pack_strip(Nester& nester, int kind, int sheets, const Packing& from, Budget& budget, std::uint64_t seed,
+                int threads, Packing& out);
+
+/// No two parts overlap and every part lies inside its sheet (exact, on the no-fit polygons).
+bool packing_feasible(Nester& nester, const Packing& p);
 
 /// Compacts sheet `sheet` of `p` (a sheet without keep-out regions) toward its bottom-left
 /// corner; returns its offcut (grid units, sheet frame: x0, y0, x1, y1).

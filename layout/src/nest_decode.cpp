@@ -226,7 +226,7 @@ bool Nester::decode(Layout& out, const Layout* base, std::size_t from,
     sc.sheets = int(sheets.size());
     for (std::size_t s = 0; s < sheets.size(); ++s) {
       const Kind& k = kinds_[std::size_t(seq_[s])];
-      sc.stock += double(k.w) * double(k.h);
+      sc.stock += k.board_area;
     }
     for (const Placed& p : out.placed) {
       if (p.sheet < 0) {  // unplaced (allow_unplaced_): counts as a sheet's worth of stock each

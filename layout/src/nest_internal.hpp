@@ -23,13 +23,16 @@
 ///    vertices of an NFP beyond one side of the window are dropped, keeping the first and the last
 ///    of each run, which changes nothing inside it). The part goes to the bottom-left-most
 ///    feasible vertex (least x of its left edge, then least y) over its allowed rotations. Sheets
-///    are filled first-fit: the first sheet where the part fits.
+///    are filled first-fit: the first sheet where the part fits, in the order of the stock (a
+///    remnant's keep-out regions are parts already there); a part that finds no sheet stays
+///    unplaced when the caller allows it.
 ///  - A search over the order and the rotations of the parts: late-acceptance hill climbing over
 ///    swap / insert / rotate moves (moves between identical parts are skipped); each step
 ///    evaluates a fixed-size batch of candidates in parallel and keeps the best; after a long
 ///    stall it restarts from the best, shaken. It starts from the best of a few greedy orders
 ///    (area, extent descending); a candidate re-places only from its first changed position on.
-///    Sheets: the score is (sheet count, area on the last sheet, ...). Strip: the search looks for
+///    Sheets: the score is (stock area, sheet count, area on the last sheet, ...); nest_stock
+///    (nest_stock.cpp) takes it from there with overlap minimisation. Strip: the search looks for
 ///    a layout that fits a target length 1% (later less) shorter than the best so far, scoring
 ///    the area that does not fit (placed after the rest), which guides it much better than the
 ///    length alone. A candidate that could not be accepted anyway (more area left over than both
@@ -191,7 +194,11 @@ struct Kind {
   cInt w = 0, h = 0;
   Rect usable;
   double usable_area = 0;     // the usable rectangle less the keep-out regions in it
+  double board_area = 0;      // the board a sheet of it consumes: its rectangle less the keep-out
   std::vector<Placed> keep_out;  // item -1, orient, at (0, 0)
+  // A wall between two sheets of this kind laid edge to edge (see pack_strip, nest_bins.hpp): a
+  // rectangle around x = 0, as wide as two margins less the spacing, taller than the sheet.
+  int barrier = -1;
   int count = 1;              // NestBin::kUnlimited: as many as needed
   std::string name;
 };

@@ -91,6 +91,7 @@ void Nester::prepare(const std::vector<NestBin>& stock) {
     k.h = cInt(std::llround(b.height_mm * scale_));
     k.usable = {margin_, k.w - margin_, margin_, k.h - margin_};
     k.usable_area = double(k.usable.x1 - k.usable.x0) * double(k.usable.y1 - k.usable.y0);
+    k.board_area = double(k.w) * double(k.h);
     k.count = b.count;
     k.name = b.name;
     kinds_.push_back(std::move(k));
@@ -217,6 +218,20 @@ void Nester::prepare(const std::vector<NestBin>& stock) {
                     " deg): use larger sheets, a smaller margin, or scale the model down");
   }
 
+  // Barriers between sheets laid edge to edge: a part's nesting shape (grown by half the spacing,
+  // less kEps) touching one keeps more than the margin from the sheet's edge.
+  if (!strip_)
+    for (Kind& k : kinds_) {
+      const cInt b = cInt(std::llround(std::max(0.0, options_.margin_mm - options_.spacing_mm / 2) * scale_)) + 2 * kEps;
+      Orient o;
+      o.type = -1;
+      o.canon = int(orients_.size());
+      o.pieces = {Path{{-b, -k.h}, {b, -k.h}, {b, 2 * k.h}, {-b, 2 * k.h}}};
+      o.box = {-b, -k.h, b, 2 * k.h};
+      k.barrier = int(orients_.size());
+      orients_.push_back(std::move(o));
+    }
+
   // Keep-out regions of remnants: orients of their own, grown so that a part's nesting shape
   // (grown by half the spacing) touching one keeps the margin from it.
   if (!strip_) {
@@ -263,6 +278,15 @@ void Nester::prepare(const std::vector<NestBin>& stock) {
         double a = 0;
         for (const Path& p : cut) a += CL::Area(p);
         k.usable_area = std::max(0.0, k.usable_area - a);
+        // The board it consumes: what of its rectangle is there (a remnant's holes are not).
+        CL::Clipper whole;
+        whole.AddPaths(inside, CL::ptSubject, true);
+        whole.AddPath(Path{{0, 0}, {k.w, 0}, {k.w, k.h}, {0, k.h}}, CL::ptClip, true);
+        Paths gone;
+        whole.Execute(CL::ctIntersection, gone, CL::pftNonZero, CL::pftNonZero);
+        double g = 0;
+        for (const Path& p : gone) g += CL::Area(p);
+        k.board_area = std::max(0.0, k.board_area - g);
       }
     }
   }

@@ -14,6 +14,8 @@
 ///  4. The least-filled sheet goes last and is compacted toward one corner (compact).
 /// Deterministic for a seed and max_evaluations whatever the thread count: each phase's share
 /// of the budget is fixed, every attempt has its own seed.
+/// Diagnostics: CRDBRD_NEST_DEBUG=1 in the environment prints the phases, their times and the
+/// packing's progress to stderr.
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -67,7 +69,7 @@ std::vector<std::vector<int>> sheet_sets(const std::vector<Kind>& kinds, const s
       return;
     }
     const Kind& k = kinds[t];
-    const double a = double(k.w) * double(k.h);
+    const double a = k.board_area;
     for (int m = 0; m <= cap[t]; ++m) {
       c[t] = m;
       self(self, t + 1, area + m * a, usable + m * k.usable_area, sheets + m);
@@ -134,7 +136,7 @@ StockNestResult nest_stock(const std::vector<NestItem>& items, const std::vector
         return;
       }
       if (t == kinds.size()) return;
-      const double a = double(kinds[t].w) * double(kinds[t].h);
+      const double a = kinds[t].board_area;
       for (int m = 0; m <= cap[t]; ++m) self(self, t + 1, area + m * a, usable + m * kinds[t].usable_area, sheets + m);
     };
     rec(rec, 0, 0.0, 0.0, 0);
@@ -233,7 +235,7 @@ StockNestResult nest_stock(const std::vector<NestItem>& items, const std::vector
     for (std::size_t k = 0; k < sets.size(); ++k) {
       double a = 0;
       int m = 0;
-      for (std::size_t t = 0; t < kinds.size(); ++t) a += sets[k][t] * double(kinds[t].w) * double(kinds[t].h), m += sets[k][t];
+      for (std::size_t t = 0; t < kinds.size(); ++t) a += sets[k][t] * kinds[t].board_area, m += sets[k][t];
       if (a > pick_area || (a == pick_area && m < pick_sheets)) pick = k, pick_area = a, pick_sheets = m;
     }
     std::vector<int> try_kinds;
@@ -243,7 +245,14 @@ StockNestResult nest_stock(const std::vector<NestItem>& items, const std::vector
     const auto now = Clock::now();
     Budget b{left > 1 ? long(double(left) * share) : left, now + std::chrono::duration_cast<Clock::duration>((at(pack_until) - now) * share), 0};
     Packing out;
-    const bool ok = pack_onto(nester, try_kinds, best, nullptr, b, mix(mix(options.seed + 101) ^ attempt), threads, out);
+    // One kind of sheet, as the best layout, and no keep-out regions: the sheets edge to edge as
+    // one strip with walls between them (every sheet compressed); else sheet by sheet.
+    bool one_kind = kinds[std::size_t(try_kinds.front())].keep_out.empty();
+    for (int k : try_kinds) one_kind = one_kind && k == try_kinds.front();
+    for (int k : best.kinds) one_kind = one_kind && k == try_kinds.front();
+    const std::uint64_t seed = mix(mix(options.seed + 101) ^ attempt);
+    const bool ok = one_kind ? pack_strip(nester, try_kinds.front(), int(try_kinds.size()), best, b, seed, threads, out)
+                             : pack_onto(nester, try_kinds, best, nullptr, b, seed, threads, out);
     result.evaluations += std::max(1L, b.used);
     if (std::getenv("CRDBRD_NEST_DEBUG"))
       std::fprintf(stderr, "attempt %d sheets (best %zu, lb %d): %s after %.2f s, %ld moves\n", int(try_kinds.size()),
@@ -327,7 +336,7 @@ StockNestResult nest_stock(const std::vector<NestItem>& items, const std::vector
   result.placements = to_placements(nester, out);
   for (int k : best.kinds) {
     result.sheets.push_back(k);
-    result.sheets_area_mm2 += double(kinds[std::size_t(k)].w) * double(kinds[std::size_t(k)].h) / s2;
+    result.sheets_area_mm2 += kinds[std::size_t(k)].board_area / s2;
   }
   return result;
 }

@@ -67,7 +67,7 @@ struct Offcut {
 struct StockNestResult {
   std::vector<NestPlacement> placements;  ///< every item, exactly once; sheet indexes `sheets`
   std::vector<int> sheets;                ///< per used sheet: index into the stock list
-  double sheets_area_mm2 = 0;             ///< the used sheets' rectangles, summed
+  double sheets_area_mm2 = 0;             ///< the board the used sheets consume (a remnant: less its holes)
   /// Lower bounds over all stock choices: no layout uses fewer sheets, nor sheets of less total
   /// area (from the parts' area and the parts too large to share a sheet).
   int lower_bound_sheets = 0;
@@ -95,7 +95,7 @@ SheetNestResult nest_sheets(const std::vector<NestItem>& items, double sheet_wid
                             double sheet_height_mm, const NestOptions& options);
 
 /// Nests every item onto stock: chooses the sheets (within the counts given) that minimise the
-/// total sheet area consumed, then packs the last sheet toward one corner to leave one large
+/// board consumed (a sheet's area; a remnant's without the regions already gone), then packs the last sheet toward one corner to leave one large
 /// offcut. Throws Error(layout_failed) naming the item when one fits no stock in any allowed
 /// rotation, and when the stock given cannot hold all the items.
 StockNestResult nest_stock(const std::vector<NestItem>& items, const std::vector<NestBin>& stock,
