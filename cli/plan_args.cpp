@@ -237,7 +237,7 @@ layout::LayoutSummary lay_out(const Design& design, const layout::LayoutOptions&
                 s.offcut.sheet + 1);
   std::printf("paths       cut %.2f m, score %.2f m\n", s.cut_length_mm / 1000, s.score_length_mm / 1000);
   std::printf("nesting     %.2f s, %ld layouts tried\n", lay.nest_seconds, lay.nest_evaluations);
-  std::printf("job         %s/ (layout.json, sheet-N.svg/.dxf/.png, preview.pdf, %ssummary.json)\n", dir.c_str(),
+  std::printf("job         %s/ (layout.json, sheet-N.svg/.dxf/.png, leftover-N.svg, preview.pdf, %ssummary.json)\n", dir.c_str(),
               options.print_paper.empty() ? "" : ("print-" + options.print_paper + ".pdf, ").c_str());
   return s;
 }

@@ -11,6 +11,7 @@
 #include "crdbrd/layout/render.hpp"
 #include "crdbrd/planner/atomic_file.hpp"
 #include "crdbrd/planner/error.hpp"
+#include "leftover.hpp"
 
 namespace crdbrd::layout {
 
@@ -119,7 +120,8 @@ std::string layout_to_json(const Layout& layout) {
                {"parts_area", std::round(s.parts_area_mm2 * 10) / 10},
                {"files", {{"svg", sheet_file(static_cast<int>(i), "svg")},
                           {"dxf", sheet_file(static_cast<int>(i), "dxf")},
-                          {"png", sheet_file(static_cast<int>(i), "png")}}}};
+                          {"png", sheet_file(static_cast<int>(i), "png")},
+                          {"leftover", detail::leftover_file(static_cast<int>(i))}}}};
     if (!s.keep_out.empty()) sj["keep_out"] = regions_json(s.keep_out);
     sj["paths"] = std::move(paths);
     sheets.push_back(std::move(sj));
@@ -346,6 +348,8 @@ void write_job(const Layout& layout, const Design& design, const std::string& di
     files.emplace_back(sheet_file(s, "svg"), sheet_svg(layout, s));
     files.emplace_back(sheet_file(s, "dxf"), sheet_dxf(layout, s));
     files.emplace_back(sheet_file(s, "png"), sheet_png(layout, s));
+    // What is left of the sheet, as a remnant file for --sheets (not for cutting).
+    files.emplace_back(detail::leftover_file(s), detail::leftover_svg(layout, s));
   }
   files.emplace_back("preview.pdf", preview_pdf(layout, design));
   std::string print_file;
@@ -364,6 +368,7 @@ void write_job(const Layout& layout, const Design& design, const std::string& di
   for (int s = static_cast<int>(layout.sheets.size());; ++s) {
     bool any = false;
     for (const char* ext : {"svg", "dxf", "png"}) any |= fs::remove(d / sheet_file(s, ext), ec);
+    any |= fs::remove(d / detail::leftover_file(s), ec);
     if (!any) break;
   }
 }

@@ -9,3 +9,7 @@ foreach(src ${LAYOUT_TESTS})
     CRDBRD_ESICUP_DIR="${CMAKE_SOURCE_DIR}/tests/data/esicup"
     CRDBRD_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output")
 endforeach()
+# test_leftover judges a layout on a leftover with the independent check of tests/nesting.
+if(TARGET layout_test_leftover)
+  target_link_libraries(layout_test_leftover PRIVATE crdbrd::nesting_check)
+endif()

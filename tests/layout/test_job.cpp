@@ -567,8 +567,10 @@ void NoTemporaryFilesAndOnlyTheDocumentedOnes(const Job* j, const Case& param) {
   std::set<std::string> names;
   for (const auto& e : fs::directory_iterator(j->dir)) names.insert(e.path().filename().string());
   std::set<std::string> expected = {"design.json", "layout.json", "preview.pdf", "summary.json"};
-  for (int n = 1; n <= j->sheet_count(); ++n)
+  for (int n = 1; n <= j->sheet_count(); ++n) {
     for (const char* ext : {"svg", "dxf", "png"}) expected.insert("sheet-" + std::to_string(n) + "." + ext);
+    expected.insert("leftover-" + std::to_string(n) + ".svg");
+  }
   EXPECT_EQ(names, expected);
   for (const auto& n : names) EXPECT_NE(n.front(), '.') << "temporary file left: " << n;
 }
@@ -854,17 +856,21 @@ TEST(JobFolder, ASecondJobWithFewerSheetsRemovesTheStaleSheetFiles) {
   const fs::path dir = scratch_dir("rewrite");
   write_job(many.layout, *many.design, dir.string());
   const int n_many = static_cast<int>(many.layout.sheets.size()), n_few = static_cast<int>(few.layout.sheets.size());
-  for (int n = 1; n <= n_many; ++n)
+  for (int n = 1; n <= n_many; ++n) {
     for (const char* ext : {"svg", "dxf", "png"})
       EXPECT_TRUE(fs::exists(dir / ("sheet-" + std::to_string(n) + "." + ext))) << n << ext;
+    EXPECT_TRUE(fs::exists(dir / ("leftover-" + std::to_string(n) + ".svg"))) << n;
+  }
   // An unrelated file of the user's stays.
   { std::ofstream(dir / "notes.txt") << "mine"; }
   write_job(few.layout, *few.design, dir.string());
   std::set<std::string> names;
   for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
   std::set<std::string> expected = {"design.json", "layout.json", "preview.pdf", "summary.json", "notes.txt"};
-  for (int n = 1; n <= n_few; ++n)
+  for (int n = 1; n <= n_few; ++n) {
     for (const char* ext : {"svg", "dxf", "png"}) expected.insert("sheet-" + std::to_string(n) + "." + ext);
+    expected.insert("leftover-" + std::to_string(n) + ".svg");
+  }
   EXPECT_EQ(names, expected);
   for (const auto& n : names) EXPECT_NE(n.front(), '.') << "temporary file left: " << n;
   // The files are the second job's.
