@@ -1,6 +1,7 @@
 #pragma once
 /// \file job.hpp
-/// The job folder: layout.json, per sheet sheet-N.svg/.dxf/.png, preview.pdf, summary.json, and
+/// The job folder: layout.json, per sheet sheet-N.svg/.dxf/.png and leftover-N.svg (what is left
+/// of the sheet, a remnant for --sheets; not for cutting), preview.pdf, summary.json, and
 /// the design it came from (design.json); with LayoutOptions::print_paper also print-<paper>.pdf
 /// (print-A4.pdf, print-Letter.pdf or print-A3.pdf: tiled_pdf). Every file is written atomically;
 /// a print-*.pdf of an earlier job that this one does not write is removed.
