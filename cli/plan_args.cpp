@@ -187,6 +187,9 @@ void add_layout_options(CLI::App& cmd, LayoutArgs& a) {
                  "crop and registration marks, a 100 mm check square per page) for a home printer");
   cmd.add_option("--nest-time", a.nest_time_s, "Time for the nesting search, seconds")
       ->capture_default_str()->check(positive());
+  cmd.add_option("--nest-evaluations", a.nest_evaluations,
+                 "Stop the nesting search after N layouts and moves (with a long --nest-time, the same layout on any machine)")
+      ->check(CLI::PositiveNumber);
   cmd.add_option("--seed", a.seed, "Seed of the nesting search")->capture_default_str();
 }
 
@@ -217,6 +220,7 @@ layout::LayoutOptions layout_options(const LayoutArgs& a) {
     }
   }
   o.time_limit_s = a.nest_time_s;
+  if (a.nest_evaluations > 0) o.max_evaluations = a.nest_evaluations;
   o.seed = a.seed;
   return o;
 }

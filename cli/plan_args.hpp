@@ -73,6 +73,7 @@ struct LayoutArgs {
   bool fit_test = false;
   std::string print;
   double nest_time_s = 5;
+  long nest_evaluations = 0;  ///< 0: the layout's default budget
   unsigned seed = 1;
 };
 

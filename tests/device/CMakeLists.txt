@@ -3,7 +3,7 @@
 # device_make_job; the tests that read it require that fixture.
 set(CRDBRD_TEST_JOB "${CMAKE_BINARY_DIR}/testjobs/elephant_g4")
 add_test(NAME device_make_job
-  COMMAND crdbrd make ${CRDBRD_TEST_DATA}/elephant.off --grid 4 --sheet 600x400 --nest-time 1 -q
+  COMMAND crdbrd make ${CRDBRD_TEST_DATA}/elephant.off --grid 4 --sheet 600x400 --nest-time 60 --nest-evaluations 2000 -q
           -o ${CRDBRD_TEST_JOB})
 set_tests_properties(device_make_job PROPERTIES FIXTURES_SETUP device_job)
 

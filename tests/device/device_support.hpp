@@ -72,7 +72,7 @@ inline fs::path real_job() {
     const char* data = std::getenv("CRDBRD_TEST_DATA");
     const std::string d = data && *data ? data : CRDBRD_TEST_DATA_DEFAULT;
     layout_test::run(layout_test::quote(b) + " make " + layout_test::quote(d + "/elephant.off") +
-                     " --grid 4 --sheet 600x400 --nest-time 1 -q -o " + layout_test::quote(job.string()));
+                     " --grid 4 --sheet 600x400 --nest-time 60 --nest-evaluations 2000 -q -o " + layout_test::quote(job.string()));
   }
   return job;
 }
