@@ -35,7 +35,6 @@ double box_area(const Box& b) { return double(b.maxx - b.minx) * double(b.maxy -
 // Drives the overlap of m to zero and, with a strip bin sb, its right edge down to `target`
 // slice by slice (see pack_onto); false if the budget runs out first.
 bool squeeze(Nester& nester, Separator& sep, Work& m, int sb, cInt target, Budget& budget, bool may_disrupt) {
-  auto rint = [](std::mt19937_64& g, cInt a, cInt b) { return b <= a ? a : a + cInt(g() % std::uint64_t(b - a + 1)); };
   cInt L = sb >= 0 ? sep.bins()[std::size_t(sb)].x1 : 0;
   struct Failed {
     State s;
@@ -199,7 +198,6 @@ bool pack_onto(Nester& nester, const std::vector<int>& kinds, const Packing& fro
     }
   }
   Separator sep(nester, std::move(slots), std::move(rects), seed, kWorkers, threads);
-  auto rint = [](std::mt19937_64& g, cInt a, cInt b) { return b <= a ? a : a + cInt(g() % std::uint64_t(b - a + 1)); };
   Work m;
   m.rng.seed(mix(seed + 3));
   m.s = s;
@@ -366,7 +364,6 @@ Rect compact(Nester& nester, Packing& p, int sheet, Budget& budget, std::uint64_
     start.push_back({p.placed[i].orient, 0, p.placed[i].x, p.placed[i].y});
   }
   Separator sep(nester, std::move(slots), {k.usable}, seed, kWorkers, threads);
-  auto rint = [](std::mt19937_64& g, cInt a, cInt b) { return b <= a ? a : a + cInt(g() % std::uint64_t(b - a + 1)); };
   const long base = budget.used;
   const auto t0 = Clock::now();
   struct Result {

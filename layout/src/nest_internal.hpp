@@ -312,6 +312,11 @@ class Nester {
   std::vector<Nfp> nfp_cache_, canon_cache_;
 };
 
+// A uniform draw from [a, b] (a when b <= a); the separation's and the packing's random positions.
+inline cInt rint(std::mt19937_64& g, cInt a, cInt b) {
+  return b <= a ? a : a + cInt(g() % std::uint64_t(b - a + 1));
+}
+
 inline std::uint64_t mix(std::uint64_t x) {
   x += 0x9e3779b97f4a7c15ULL;
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;

@@ -44,9 +44,6 @@ Layout Nester::compress(const Layout& start, long budget, Clock::time_point dead
   auto set_len = [&](cInt len) { sep.bins()[0] = strip_bin(len); };
   auto right = [&](const State& s) { return sep.right(s); };
   std::mt19937_64& rng = sep.rng();
-  auto rint = [](std::mt19937_64& g, cInt a, cInt b) {
-    return b <= a ? a : a + cInt(g() % std::uint64_t(b - a + 1));
-  };
   // s shortened from length L to len: a slice [cut, cut + L - len) removed at a random x.
   auto shrink = [&](const State& from, cInt L, cInt len) {
     State s = from;

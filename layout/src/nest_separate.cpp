@@ -273,7 +273,6 @@ void Separator::move_item(Work& k, std::size_t i) {
   };
   const State& s = k.s;
   std::mt19937_64& g = k.rng;
-  auto rint = [](std::mt19937_64& r, cInt a, cInt b) { return b <= a ? a : a + cInt(r() % std::uint64_t(b - a + 1)); };
   const std::vector<int>& os = slots_[i].orients;
   const Spot c = s[i];
   const double here = cost(k, i, c.o, c.b, c.x, c.y, std::numeric_limits<double>::max());
